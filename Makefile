@@ -1,0 +1,46 @@
+# Every target sets up what it needs from this repository: a fresh machine with Python 3.11,
+# pip and npm is enough. `make book` builds the HTML book, `make test` runs everything CI runs.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.stamp
+MATHJAX := book/_assets/mathjax
+MATHJAX_VERSION := 3.2.2
+# CI forces execution of every notebook; a user's rebuild may use the cache.
+EXECUTE ?= $(if $(CI),force,cache)
+
+.PHONY: venv assets book test lab exercises grade bench clean
+
+venv: $(STAMP)
+$(STAMP): requirements.txt pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	$(PY) -m ipykernel install --sys-prefix --name python3 >/dev/null
+	touch $(STAMP)
+
+# MathJax comes from the npm registry at set-up time, so a reader's browser never fetches it.
+assets: $(MATHJAX)/tex-chtml.js
+$(MATHJAX)/tex-chtml.js:
+	rm -rf .cache/npm && mkdir -p .cache/npm $(MATHJAX)
+	cd .cache/npm && npm pack --silent mathjax@$(MATHJAX_VERSION) >/dev/null && tar xzf mathjax-$(MATHJAX_VERSION).tgz
+	cp -r .cache/npm/package/es5/. $(MATHJAX)/
+	rm -rf $(MATHJAX)/sre $(MATHJAX)/*mml-svg* $(MATHJAX)/*-svg*.js $(MATHJAX)/output/svg*
+
+book: venv assets
+	EXECUTE=$(EXECUTE) $(PY) -m tools.build_book
+	@echo "The book: $(CURDIR)/_build/html/index.html"
+
+test: venv assets
+	$(PY) -m tools.browser
+	EXECUTE=$(EXECUTE) $(PY) -m pytest
+
+lab: venv
+	$(VENV)/bin/jupyter lab book
+
+bench: venv
+	$(PY) -m benchmarks.run
+
+clean:
+	rm -rf _build .cache $(MATHJAX)
