@@ -26,7 +26,7 @@ $(MATHJAX)/tex-chtml.js:
 	rm -rf .cache/npm && mkdir -p .cache/npm $(MATHJAX)
 	cd .cache/npm && npm pack --silent mathjax@$(MATHJAX_VERSION) >/dev/null && tar xzf mathjax-$(MATHJAX_VERSION).tgz
 	cp -r .cache/npm/package/es5/. $(MATHJAX)/
-	rm -rf $(MATHJAX)/sre $(MATHJAX)/*mml-svg* $(MATHJAX)/*-svg*.js $(MATHJAX)/output/svg*
+	cd $(MATHJAX) && rm -rf sre a11y ui/safe.js *-full*.js *svg*.js output/svg* node-main.js
 
 book: venv assets
 	EXECUTE=$(EXECUTE) $(PY) -m tools.build_book

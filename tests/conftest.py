@@ -15,3 +15,17 @@ settings.load_profile("book")
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261212)
+
+
+@pytest.fixture(scope="session")
+def book_html():
+    """The HTML book, built once per test session the strict way `make book` builds it."""
+    import os
+    from pathlib import Path
+
+    from tools.build_book import ROOT, build
+
+    out = ROOT / "_build" / "html"
+    code = build(execute=os.environ.get("EXECUTE", "cache"), output=out)
+    assert code == 0, f"the book build failed with exit code {code} (see the log above)"
+    return out

@@ -1,0 +1,26 @@
+format: jb-book
+root: book/index
+parts:
+  - caption: Preface
+    chapters:
+      - file: book/preface/how-to-read
+      - file: book/preface/conventions
+  - caption: I Frames and rotations
+    chapters:
+      - file: book/part1/index
+        sections:
+          - file: book/part1/rotations-about-an-axis
+  - caption: II Lie groups
+    chapters:
+      - file: book/part2/index
+  - caption: III Uncertainty
+    chapters:
+      - file: book/part3/index
+  - caption: IV Calculus on Lie groups
+    chapters:
+      - file: book/part4/index
+  - caption: Appendices
+    chapters:
+      - file: book/appendices/index
+        sections:
+          - file: book/appendices/bibliography

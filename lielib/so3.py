@@ -1,0 +1,455 @@
+"""The rotation group SO(3): rotation matrices and rotation vectors.
+
+Conventions (the book's conventions page states them all):
+
+* a rotation is a (3, 3) matrix ``R`` acting on column vectors, ``p' = R p``;
+* the tangent vector is the rotation vector ``w = theta n`` (angle ``theta``, unit axis ``n``),
+  ``Exp(w) = expm(hat(w))``, ``Log`` returns the angle in ``[0, pi]``;
+* perturbations are right (local) by default: ``plus(R, w) = R Exp(w)``,
+  ``minus(X, Y) = Log(X^T Y)``; the left (global) ones carry ``_left``;
+* Jacobians follow ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw) ~ Exp(J_l(w) dw) Exp(w)``;
+* leading dimensions broadcast, trailing dimensions are the object; float64 throughout.
+
+Sources: E. Gallo (2022), sections 5.3 (exp, log), 5.7 (powers, slerp, plus/minus), 5.10 (adjoint),
+5.12 and Table 8 (Jacobians) -- ``seeds/002_16dc2a4a14007e59.txt``; R. H. Taylor, lecture notes,
+slides on Rodrigues' formula, the exponential and Cayley representations and on renormalizing
+a rotation matrix -- ``seeds/001_8e0ee2c104014584.txt``.
+
+Numerics. Every coefficient that is 0/0 at ``theta = 0`` is evaluated from its Taylor series
+below a threshold (``SERIES_BELOW`` or ``SERIES_BELOW_Q`` in :mod:`lielib.se3`) and from the
+closed form above it; the thresholds are chosen so that both sides are accurate to a few ulp.
+``log`` takes the angle from ``atan2(|antisymmetric part|, symmetric part)`` and, when
+``cos(theta) < 0`` (``LOG_AXIS_FROM_SYMMETRIC_BELOW_COS``), the axis from the symmetric part
+``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
+"""
+
+from fractions import Fraction
+from math import factorial
+
+import numpy as np
+
+from . import _check
+
+__all__ = [
+    "hat", "vee", "exp", "log", "adjoint",
+    "jac_right", "jac_left", "jac_right_inv", "jac_left_inv",
+    "plus", "minus", "plus_left", "minus_left", "slerp",
+    "random", "is_rotation", "renormalize",
+    "to_axis_angle", "from_axis_angle", "to_cayley", "from_cayley",
+]
+
+#: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for arguments that must be rotations.
+ROTATION_TOL = 1e-6
+#: Below this angle the coefficients sin/theta, (1-cos)/theta^2, (theta-sin)/theta^3 and
+#: 1/theta^2 - cot(theta/2)/(2 theta) come from their Taylor series (theta/sin in ``log`` and
+#: tan(theta/2)/theta in ``to_cayley``, whose series converge only for theta < pi: below 0.1).
+SERIES_BELOW = 1.0
+#: ``log`` takes the axis from the symmetric part of R when cos(theta) is below this.
+LOG_AXIS_FROM_SYMMETRIC_BELOW_COS = 0.0
+#: ``to_cayley`` refuses angles within this distance of pi (|c| = tan(theta/2) > ~2e9).
+CAYLEY_PI_TOL = 1e-9
+
+_I3 = np.eye(3)
+
+# Even Bernoulli numbers B_2, B_4, ..., B_24 (exact), for the cot and theta/sin series.
+_B2N = [Fraction(1, 6), Fraction(-1, 30), Fraction(1, 42), Fraction(-1, 30), Fraction(5, 66),
+        Fraction(-691, 2730), Fraction(7, 6), Fraction(-3617, 510), Fraction(43867, 798),
+        Fraction(-174611, 330), Fraction(854513, 138), Fraction(-236364091, 2730)]
+
+
+def _coefficients(term, n):
+    return tuple(float(term(k)) for k in range(n))
+
+
+# Taylor coefficients in powers of theta^2; 12-14 terms leave a truncation error below 1e-18
+# at the thresholds (the cot series converges for theta < 2 pi, the others everywhere).
+_SIN_OVER = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 1)), 12)      # sin t / t
+_ONE_MINUS_COS = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 2)), 12)  # (1-cos t)/t^2
+_T_MINUS_SIN = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 3)), 12)    # (t-sin t)/t^3
+# 1/t^2 - cot(t/2)/(2t) = sum_{n>=1} (-1)^(n+1) B_2n t^(2n-2) / (2n)!
+_INV_COT = _coefficients(lambda k: (-1) ** k * _B2N[k] / factorial(2 * k + 2), 12)
+# t/sin t = sum_{n>=0} (-1)^(n+1) (2^2n - 2) B_2n t^2n / (2n)!
+_T_OVER_SIN = (1.0,) + _coefficients(
+    lambda k: (-1) ** k * (2 ** (2 * k + 2) - 2) * _B2N[k] / factorial(2 * k + 2), 11)
+# tan(t/2)/t = sum_{n>=1} (-1)^(n-1) 2 (2^2n - 1) B_2n t^(2n-2) / (2n)!  (converges for t < pi)
+_TAN_HALF_OVER = _coefficients(
+    lambda k: (-1) ** k * 2 * (2 ** (2 * k + 2) - 1) * _B2N[k] / factorial(2 * k + 2), 12)
+
+
+def _series(theta2, coeffs):
+    """Horner evaluation of sum_k coeffs[k] theta2^k."""
+    out = np.full_like(theta2, coeffs[-1])
+    for c in coeffs[-2::-1]:
+        out = out * theta2 + c
+    return out
+
+
+def _split(theta, below):
+    """Mask of angles taken from the series, and the angles with those replaced by 1 (no 0/0)."""
+    small = theta < below
+    return small, np.where(small, 1.0, theta)
+
+
+def _coefficient(theta, coeffs, closed_form, below=SERIES_BELOW):
+    small, safe = _split(theta, below)
+    return np.where(small, _series(theta * theta, coeffs), closed_form(safe))
+
+
+def _sin_over(theta):
+    return _coefficient(theta, _SIN_OVER, lambda t: np.sin(t) / t)
+
+
+def _one_minus_cos_over(theta):
+    # 2 sin^2(t/2) instead of 1 - cos t: no cancellation at any angle.
+    return _coefficient(theta, _ONE_MINUS_COS, lambda t: 2.0 * (np.sin(0.5 * t) / t) ** 2)
+
+
+def _t_minus_sin_over(theta):
+    return _coefficient(theta, _T_MINUS_SIN, lambda t: (t - np.sin(t)) / t ** 3)
+
+
+def _inv_cot_coefficient(theta):
+    # cot(t/2) = cos/sin of the half angle: accurate up to and at pi, unlike (1 + cos t)/sin t.
+    return _coefficient(
+        theta, _INV_COT,
+        lambda t: (1.0 - 0.5 * t * np.cos(0.5 * t) / np.sin(0.5 * t)) / (t * t))
+
+
+# ---------------------------------------------------------------------------------------------
+# Lie algebra
+
+
+def hat(w):
+    """Skew-symmetric matrix of ``w``: ``hat(w) v = w x v``. (..., 3) -> (..., 3, 3).
+
+    Gallo (2022), section 5.3, the hat operator; Taylor, "Matrix representation of cross
+    product operator".
+    """
+    w = _check.array(w, "w", (3,))
+    W = np.zeros(w.shape[:-1] + (3, 3))
+    x, y, z = w[..., 0], w[..., 1], w[..., 2]
+    W[..., 0, 1], W[..., 0, 2] = -z, y
+    W[..., 1, 0], W[..., 1, 2] = z, -x
+    W[..., 2, 0], W[..., 2, 1] = -y, x
+    return W
+
+
+def vee(W, tol=None):
+    """Vector of the skew-symmetric part of ``W``: inverse of :func:`hat`. (..., 3, 3) -> (..., 3).
+
+    Returns ``vee((W - W^T) / 2)``, which reads the entries of a skew-symmetric matrix and is the
+    least-squares inverse of ``hat`` for any other. With ``tol`` given, raises ``ValueError`` when
+    ``max |W + W^T| > tol``; by default the symmetric part is ignored without a check.
+    """
+    W = _check.array(W, "W", (3, 3))
+    if tol is not None:
+        sym = np.abs(W + np.swapaxes(W, -1, -2)).max(initial=0.0)
+        if sym > tol:
+            raise ValueError(
+                f"W is not skew-symmetric (max |W + W^T| = {sym:.3g}, tol {tol:g}; shape {W.shape})")
+    return 0.5 * np.stack([W[..., 2, 1] - W[..., 1, 2],
+                           W[..., 0, 2] - W[..., 2, 0],
+                           W[..., 1, 0] - W[..., 0, 1]], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exponential and logarithm
+
+
+def exp(w):
+    """Rodrigues' formula ``Exp(w) = I + (sin t / t) hat(w) + ((1 - cos t) / t^2) hat(w)^2``, t = |w|.
+
+    Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
+    """
+    w = _check.array(w, "w", (3,))
+    theta = np.linalg.norm(w, axis=-1)
+    W = hat(w)
+    a = _sin_over(theta)[..., None, None]
+    b = _one_minus_cos_over(theta)[..., None, None]
+    return _I3 + a * W + b * (W @ W)
+
+
+def log(R, tol=ROTATION_TOL):
+    """Rotation vector ``w = theta n`` with ``Exp(w) = R`` and ``theta`` in ``[0, pi]``.
+
+    Gallo (2022) eq. (238) prints ``theta = arccos((tr R - 1) / 2)``,
+    ``w = theta / (2 sin theta) vee(R - R^T)``; both lose accuracy (near 0 and near pi), so
+    here ``theta = atan2(|a|, (tr R - 1) / 2)`` with ``a = vee(R - R^T) / 2 = sin(theta) n``, and
+
+    * for ``cos(theta) >= 0``: ``w = (theta / sin theta) a`` (series for theta/sin near 0);
+    * for ``cos(theta) < 0``: ``n`` from the symmetric part, ``(R + R^T)/2 - cos(theta) I =
+      (1 - cos theta) n n^T`` (its column of largest diagonal entry, normalized), signed so that
+      ``n . a >= 0``. At ``theta = pi`` exactly (``n . a == 0``) both signs are logarithms; the
+      one returned has a positive component along the axis of largest ``|n_i|``.
+
+    ``R`` must be a rotation within ``tol``. (..., 3, 3) -> (..., 3).
+    """
+    R = _check.rotation(R, "R", tol)
+    a = vee(R)
+    s = np.linalg.norm(a, axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    theta = np.arctan2(s, c)
+
+    # theta / sin(theta); its series converges only for theta < pi, hence the lower threshold.
+    small = theta < 0.1
+    ratio = np.where(small, _series(theta * theta, _T_OVER_SIN), theta / np.where(small | (s == 0.0), 1.0, s))
+    w_near_zero = ratio[..., None] * a
+
+    S = 0.5 * (R + np.swapaxes(R, -1, -2)) - c[..., None, None] * _I3
+    i = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
+    col = np.take_along_axis(S, i[..., None, None], axis=-1)[..., 0]
+    # In the cos < 0 branch |col| >= (1 - cos) / sqrt(3) > 0.57; elsewhere only guard 0/0.
+    n = col / np.maximum(np.linalg.norm(col, axis=-1), 1e-300)[..., None]
+    sign = np.where(np.sum(n * a, axis=-1) < 0.0, -1.0, 1.0)
+    w_near_pi = (sign * theta)[..., None] * n
+
+    far = c < LOG_AXIS_FROM_SYMMETRIC_BELOW_COS
+    return np.where(far[..., None], w_near_pi, w_near_zero)
+
+
+def adjoint(R, tol=ROTATION_TOL):
+    """Adjoint matrix of SO(3): ``Ad_R = R``, since ``R hat(w) R^T = hat(R w)``.
+
+    Gallo (2022) eqs. (300)-(301). ``R`` is validated and returned as a new array.
+    """
+    return np.array(_check.rotation(R, "R", tol))
+
+
+# ---------------------------------------------------------------------------------------------
+# Jacobians of Exp
+
+
+def jac_right(w):
+    """Right Jacobian ``J_r(w) = I - ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``.
+
+    ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw)``; ``J_r(w) = J_l(-w) = J_l(w)^T``.
+    Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
+    """
+    return _jac(w, -1.0)
+
+
+def jac_left(w):
+    """Left Jacobian ``J_l(w) = I + ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``.
+
+    ``Exp(w + dw) ~ Exp(J_l(w) dw) Exp(w)``; also the ``V`` of the SE(3) exponential.
+    Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
+    """
+    return _jac(w, 1.0)
+
+
+def jac_right_inv(w):
+    """Inverse right Jacobian ``J_r^-1(w) = I + hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``.
+
+    Gallo (2022) Table 8 prints the coefficient as ``1/t^2 - (1 + cos t)/(2 t sin t)``, equal
+    but 0/0 at pi; ``cot(t/2)`` is finite there. Singular at t = 2 pi. (..., 3) -> (..., 3, 3).
+    """
+    return _jac_inv(w, 1.0)
+
+
+def jac_left_inv(w):
+    """Inverse left Jacobian ``J_l^-1(w) = I - hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``.
+
+    Gallo (2022) Table 8 (coefficient rewritten with cot, see :func:`jac_right_inv`).
+    """
+    return _jac_inv(w, -1.0)
+
+
+def _jac(w, side):
+    w = _check.array(w, "w", (3,))
+    theta = np.linalg.norm(w, axis=-1)
+    W = hat(w)
+    b = _one_minus_cos_over(theta)[..., None, None]
+    c = _t_minus_sin_over(theta)[..., None, None]
+    return _I3 + side * b * W + c * (W @ W)
+
+
+def _jac_inv(w, side):
+    w = _check.array(w, "w", (3,))
+    theta = np.linalg.norm(w, axis=-1)
+    W = hat(w)
+    d = _inv_cot_coefficient(theta)[..., None, None]
+    return _I3 + side * 0.5 * W + d * (W @ W)
+
+
+# ---------------------------------------------------------------------------------------------
+# Plus, minus, interpolation
+
+
+def plus(R, w, tol=ROTATION_TOL):
+    """Right (local) plus ``R (+) w = R Exp(w)``. Gallo (2022) eq. (280)."""
+    R = _check.rotation(R, "R", tol)
+    return R @ exp(w)
+
+
+def minus(X, Y, tol=ROTATION_TOL):
+    """Right (local) minus ``Y (-) X = Log(X^T Y)``, the step at ``X`` that reaches ``Y``.
+
+    ``plus(X, minus(X, Y)) == Y``. Gallo (2022) eq. (284) (there written ``R~ (-) R``).
+    """
+    X = _check.rotation(X, "X", tol)
+    Y = _check.rotation(Y, "Y", tol)
+    return log(np.swapaxes(X, -1, -2) @ Y, tol=2.0 * tol)
+
+
+def plus_left(R, w, tol=ROTATION_TOL):
+    """Left (global) plus ``w [+] R = Exp(w) R``. Gallo (2022) eq. (282)."""
+    R = _check.rotation(R, "R", tol)
+    return exp(w) @ R
+
+
+def minus_left(X, Y, tol=ROTATION_TOL):
+    """Left (global) minus ``Y [-] X = Log(Y X^T)``; ``plus_left(X, minus_left(X, Y)) == Y``.
+
+    Gallo (2022) eq. (286).
+    """
+    X = _check.rotation(X, "X", tol)
+    Y = _check.rotation(Y, "Y", tol)
+    return log(Y @ np.swapaxes(X, -1, -2), tol=2.0 * tol)
+
+
+def slerp(R0, R1, t, tol=ROTATION_TOL):
+    """Spherical linear interpolation ``R(t) = R0 Exp(t Log(R0^T R1))``.
+
+    Constant angular velocity about a fixed axis, ``R(0) = R0``, ``R(1) = R1``; through the
+    shorter arc (``Log`` angle <= pi). ``t`` is a scalar or an array broadcasting against the
+    batch shape of ``R0`` and ``R1``. Gallo (2022) eq. (279).
+    """
+    R0 = _check.rotation(R0, "R0", tol)
+    t = _check.array(t, "t", ())
+    w = minus(R0, R1, tol)
+    return R0 @ exp(t[..., None] * w)
+
+
+# ---------------------------------------------------------------------------------------------
+# Sampling, checking, projecting
+
+
+def random(rng=None, size=()):
+    """Haar-uniform random rotations of batch shape ``size`` (an int or a tuple).
+
+    ``rng`` is a ``numpy.random.Generator``, an int seed or None (``np.random.default_rng(rng)``).
+    A normalized standard Gaussian 4-vector is a uniform unit quaternion, whose rotation matrix
+    is Haar distributed.
+    """
+    rng = np.random.default_rng(rng)
+    size = (size,) if np.isscalar(size) else tuple(size)
+    q = rng.standard_normal(size + (4,))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return _matrix_from_unit_quaternion(q)
+
+
+def _matrix_from_unit_quaternion(q):
+    # Scalar first (w, x, y, z), Hamilton; private so that this module imports nothing else.
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def is_rotation(R, tol=1e-9):
+    """Boolean array: ``max |R^T R - I| <= tol`` and ``|det R - 1| <= tol``, entries finite.
+
+    Never raises on a matrix that is not a rotation (NaN gives False); raises ``ValueError``
+    only when the trailing shape is not (3, 3).
+    """
+    a = np.asarray(R, dtype=np.float64)
+    finite = np.isfinite(a)
+    # Non-finite entries are zeroed only so that _check validates the shape alone.
+    a = _check.array(np.where(finite, a, 0.0), "R", (3, 3))
+    finite = finite.all(axis=(-2, -1))
+    err = np.abs(np.swapaxes(a, -1, -2) @ a - _I3).max(axis=(-2, -1), initial=0.0)
+    det = np.linalg.det(a) if a.size else np.ones(a.shape[:-2])
+    return finite & (err <= tol) & (np.abs(det - 1.0) <= tol)
+
+
+def renormalize(R, method="svd"):
+    """Project an almost-rotation matrix onto SO(3).
+
+    * ``"svd"``: the nearest rotation in the Frobenius norm, ``U diag(1, 1, det(U V^T)) V^T``
+      for ``R = U S V^T`` (the det factor enforces det +1).
+    * ``"cross"``: Taylor's notes, slide "Renormalizing Rotation Matrix" (seed lines 615-626):
+      with columns ``R = [r_x | r_y | r_z]``, ``a = r_y x r_z``, ``b = r_z x a``, result
+      ``[a/|a| | b/|b| | r_z/|r_z|]``. It keeps the direction of ``r_z`` exactly and is not the
+      nearest rotation; it agrees with ``"svd"`` to first order only when ``R`` deviates from a
+      rotation by a tangent (skew) perturbation. Raises when ``r_y`` and ``r_z`` are parallel.
+    """
+    R = _check.array(R, "R", (3, 3))
+    if method == "svd":
+        U, _, Vt = np.linalg.svd(R)
+        d = np.sign(np.linalg.det(U @ Vt))
+        d = np.where(d == 0, 1.0, d)
+        return (U * np.stack([np.ones_like(d), np.ones_like(d), d], -1)[..., None, :]) @ Vt
+    if method == "cross":
+        ry, rz = R[..., :, 1], R[..., :, 2]
+        a = np.cross(ry, rz)
+        b = np.cross(rz, a)
+        cols = [a, b, rz]
+        norms = [np.linalg.norm(v, axis=-1, keepdims=True) for v in cols]
+        if any(np.any(nv <= 1e-12 * np.maximum(1.0, np.abs(R).max())) for nv in norms):
+            raise ValueError(
+                f"R cannot be renormalized by the cross-product method: its columns y and z "
+                f"are (nearly) parallel or zero (shape {R.shape})")
+        return np.stack([v / nv for v, nv in zip(cols, norms)], axis=-1)
+    raise ValueError(f"method must be 'svd' or 'cross', got {method!r}")
+
+
+# ---------------------------------------------------------------------------------------------
+# Other parameterizations
+
+
+def to_axis_angle(R, tol=ROTATION_TOL):
+    """Unit axis (..., 3) and angle (...) in ``[0, pi]`` with ``R = Rot(axis, angle)``.
+
+    From :func:`log`. At angle 0 the axis is undefined; ``(1, 0, 0)`` is returned. At angle pi
+    the sign of the axis follows :func:`log`.
+    """
+    w = log(R, tol)
+    angle = np.linalg.norm(w, axis=-1)
+    zero = angle == 0.0
+    axis = np.where(zero[..., None], np.array([1.0, 0.0, 0.0]),
+                    w / np.where(zero, 1.0, angle)[..., None])
+    return axis, angle
+
+
+def from_axis_angle(axis, angle, tol=1e-6):
+    """``Rot(axis, angle) = cos(a) I + sin(a) hat(n) + (1 - cos a) n n^T``.
+
+    Taylor's notes, "Rodrigues' Formula (1840)" (seed lines 373-385); ``axis`` (..., 3) must be
+    unit within ``tol``, ``angle`` (...) broadcasts against it.
+    """
+    axis = _check.unit(axis, "axis", 3, tol)
+    angle = _check.array(angle, "angle", ())
+    return exp(axis * angle[..., None])
+
+
+def to_cayley(R, tol=ROTATION_TOL, pi_tol=CAYLEY_PI_TOL):
+    """Cayley / Rodrigues (Gibbs) vector ``c = tan(theta/2) n``.
+
+    Taylor's notes, "Cayley Transform Representation" (seed lines 415-435), use this form:
+    ``a = tan(theta/2) n``, ``skew(a) = (R - I)(I + R)^-1``, equivalently
+    ``c = vee(R - R^T) / (1 + tr R)``. Computed here from the robust :func:`log`,
+    ``c = (tan(theta/2)/theta) w``. Raises ``ValueError`` when ``theta > pi - pi_tol``, where c
+    is infinite. (..., 3, 3) -> (..., 3).
+    """
+    w = log(R, tol)
+    theta = np.linalg.norm(w, axis=-1)
+    if np.any(theta > np.pi - pi_tol):
+        raise ValueError(
+            f"R has a rotation angle within {pi_tol:g} of pi (max angle {np.max(theta):.17g}; "
+            f"shape {np.shape(R)}): its Cayley vector tan(theta/2) n is infinite")
+    k = _coefficient(theta, _TAN_HALF_OVER, lambda t: np.tan(0.5 * t) / t, below=0.1)
+    return k[..., None] * w
+
+
+def from_cayley(c):
+    """Rotation of the Cayley vector c: ``R = (I + hat c)(I - hat c)^-1``
+    ``= ((1 - c.c) I + 2 c c^T + 2 hat(c)) / (1 + c.c)``.
+
+    Taylor's notes, "Cayley Transform Representation" (seed lines 415-435). (..., 3) -> (..., 3, 3).
+    """
+    c = _check.array(c, "c", (3,))
+    cc = np.sum(c * c, axis=-1)[..., None, None]
+    outer = c[..., :, None] * c[..., None, :]
+    return ((1.0 - cc) * _I3 + 2.0 * outer + 2.0 * hat(c)) / (1.0 + cc)

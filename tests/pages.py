@@ -1,0 +1,107 @@
+"""Open built pages in headless Chromium and report what a reader would see go wrong."""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tools import browser
+
+# Console messages that are known and harmless, each with the reason.
+HARMLESS = (
+    # sphinx-thebe puts its config script on every page twice (STACK.md).
+    "Identifier 'THEBE_JS_URL' has already been declared",
+    # pydata-sphinx-theme logs this at "error" level on a first visit with no stored theme.
+    "Got invalid theme mode",
+)
+
+ARGS = [
+    "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-quic",
+    "--no-first-run", "--disable-background-networking", "--disable-component-update",
+    "--disable-sync", "--use-angle=swiftshader",
+]
+
+LOCAL_SCHEMES = ("file:", "data:", "blob:", "about:")
+
+# What a page reports after MathJax and the scenes have run.
+PROBE = """() => {
+  const math = Array.from(document.querySelectorAll('.math'));
+  const raw = math.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.slice(0, 80));
+  const errors = Array.from(document.querySelectorAll('mjx-merror')).map(e => e.textContent.slice(0, 80));
+  return {math: math.length, raw: raw, tex_errors: errors,
+          scenes: document.querySelectorAll('iframe.lielib-scene').length};
+}"""
+
+# Inside a scene's frame: does its canvas hold a live WebGL context?
+WEBGL = """() => {
+  const c = document.querySelector('canvas');
+  if (!c) return 'no canvas';
+  const gl = c.getContext('webgl2') || c.getContext('webgl');
+  if (!gl) return 'no WebGL context';
+  return gl.isContextLost() ? 'context lost' : 'ok';
+}"""
+
+
+@dataclass
+class Report:
+    page: str
+    math: int = 0
+    raw_tex: list = field(default_factory=list)
+    tex_errors: list = field(default_factory=list)
+    network: list = field(default_factory=list)
+    js_errors: list = field(default_factory=list)
+    scenes: list = field(default_factory=list)  # (frame url, verdict)
+
+    def problems(self):
+        out = []
+        if self.raw_tex:
+            out.append(f"math left as raw TeX: {self.raw_tex[:3]}")
+        if self.tex_errors:
+            out.append(f"TeX errors: {self.tex_errors[:3]}")
+        if self.network:
+            out.append(f"network requests: {self.network[:5]}")
+        if self.js_errors:
+            out.append(f"JavaScript errors: {self.js_errors[:5]}")
+        out += [f"3D scene {url}: {verdict}" for url, verdict in self.scenes if verdict != "ok"]
+        return out
+
+
+def harmless(text):
+    return any(h in text for h in HARMLESS)
+
+
+class Browser:
+    """One Chromium for many pages; use as a context manager."""
+
+    def __enter__(self):
+        from playwright.sync_api import sync_playwright
+
+        exe = browser.find()
+        if exe is None:
+            raise RuntimeError("no chromium on PATH")
+        self._pw = sync_playwright().start()
+        self._browser = self._pw.chromium.launch(executable_path=exe, args=ARGS)
+        return self
+
+    def __exit__(self, *exc):
+        self._browser.close()
+        self._pw.stop()
+
+    def open(self, path: Path, screenshot: Path | None = None, settle_ms=1500) -> Report:
+        page = self._browser.new_page(viewport={"width": 1200, "height": 900})
+        report = Report(page=str(path))
+        page.on("request", lambda r: None if r.url.startswith(LOCAL_SCHEMES)
+                else report.network.append(r.url))
+        page.on("console", lambda m: report.js_errors.append(m.text)
+                if m.type == "error" and not harmless(m.text) else None)
+        page.on("pageerror", lambda e: None if harmless(str(e)) else report.js_errors.append(str(e)))
+        page.goto(path.resolve().as_uri(), wait_until="load")
+        page.wait_for_timeout(settle_ms)
+        probe = page.evaluate(PROBE)
+        report.math, report.raw_tex, report.tex_errors = probe["math"], probe["raw"], probe["tex_errors"]
+        for frame in page.frames[1:]:
+            if frame.frame_element().get_attribute("class") and "lielib-scene" in (
+                    frame.frame_element().get_attribute("class")):
+                report.scenes.append((frame.url, frame.evaluate(WEBGL)))
+        if screenshot is not None:
+            page.screenshot(path=str(screenshot), full_page=True)
+        page.close()
+        return report

@@ -1,0 +1,43 @@
+"""Make sure a headless browser is there for the page tests.
+
+Debian's chromium is installed with apt-get when we run as root (CI, a fresh machine);
+otherwise the page tests are skipped with a message naming the missing browser.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+
+CANDIDATES = ("chromium", "chromium-browser", "google-chrome")
+
+
+def find():
+    """Path of a Chromium executable, or None."""
+    for name in CANDIDATES:
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def ensure():
+    """Install Debian's chromium when it is missing and we may; return its path or None."""
+    path = find()
+    if path or os.geteuid() != 0 or not shutil.which("apt-get"):
+        return path
+    print("tools.browser: installing Debian's chromium for the page tests", flush=True)
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    subprocess.run(["apt-get", "update", "-qq"], check=True, env=env)
+    subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    return find()
+
+
+if __name__ == "__main__":
+    found = ensure()
+    if found:
+        print(f"tools.browser: page tests will use {found}")
+    else:
+        print("tools.browser: NO CHROMIUM FOUND and cannot install it (not root or no apt-get): "
+              "the page tests will be SKIPPED", file=sys.stderr)

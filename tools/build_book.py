@@ -1,0 +1,38 @@
+"""Build the HTML book strictly: warnings are errors and a failing cell fails the build.
+
+``jupyter-book build`` exits 0 when a cell raises (see STACK.md); calling its Sphinx entry point
+with ``warningiserror`` and ``keep_going`` reports every problem and then exits non-zero.
+EXECUTE=force runs every notebook again (CI); the default ``cache`` reuses unchanged outputs.
+"""
+
+import os
+import sys
+from pathlib import Path
+
+from jupyter_book.sphinx import build_sphinx
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def build(execute=None, output=None, root=ROOT):
+    """Build the book at ``root`` into ``output`` (default ``root/_build/html``); return the exit code."""
+    execute = execute or os.environ.get("EXECUTE", "cache")
+    if execute not in ("cache", "force", "off"):
+        raise ValueError(f"EXECUTE must be cache, force or off, got {execute!r}")
+    root = Path(root)
+    output = Path(output or root / "_build" / "html")
+    overrides = {
+        "nb_execution_mode": execute,
+        "nitpicky": True,
+        # What `jupyter-book build` sets itself before calling the same entry point.
+        "external_toc_path": str(root / "_toc.yml"),
+        "latex_individualpages": False,
+    }
+    return build_sphinx(
+        str(root), str(output), noconfig=True, path_config=str(root / "_config.yml"),
+        confoverrides=overrides, warningiserror=True, keep_going=True,
+    )
+
+
+if __name__ == "__main__":
+    sys.exit(build())
