@@ -72,7 +72,7 @@ class Dual:
     def __repr__(self):
         if self.re.ndim == 0:
             return f"Dual({float(self.re)!r}, {float(self.du)!r})"
-        fmt = dict(separator=", ", prefix="    ")
+        fmt = dict(separator=", ", prefix="        ")
         return (f"Dual(re={np.array2string(self.re, **fmt)},\n"
                 f"     du={np.array2string(self.du, **fmt)})")
 

@@ -119,7 +119,8 @@ def to_rt(dq, tol=1e-6):
     dq = _unit(dq, "dq", tol)
     qr, qd = _parts(dq)
     t = 2.0 * _quat.multiply(qd, _quat.conjugate(qr))[..., 1:]
-    return _quat.to_matrix(qr), t
+    # qr is unit within tol; rescale it so R is orthonormal to rounding whatever tol was
+    return _quat.to_matrix(qr / np.linalg.norm(qr, axis=-1, keepdims=True)), t
 
 
 def from_matrix(T):
@@ -291,7 +292,7 @@ def to_screw(dq, tol=1e-6, eps=1e-12):
         m = (qd_v - (d/2) qr_w l) / s   (projected onto l's orthogonal complement).
     ``l`` (..., 3) unit, ``m`` (..., 3) = p x l, ``theta`` and ``d`` (...). m grows like 1/theta
     as the rotation vanishes (the axis recedes to infinity). Pure translation (s <= ``eps``):
-    theta = 0, l = t/|t|, m = 0, d = |t| (l = (0, 0, 1), d = 0 for the identity). Gallo instead
+    theta = 0, l = t/|t|, m = 0, d = |t| (l = (1, 0, 0), d = 0 for the identity, as pytransform3d). Gallo instead
     writes this case with infinite pitch and magnitude |t| (eqs. (386)-(390)).
     """
     dq = _canonical(_unit(dq, "dq", tol))
@@ -307,7 +308,7 @@ def to_screw(dq, tol=1e-6, eps=1e-12):
     # pure translation: t = 2 vec(qd qr*)
     t = 2.0 * _quat.multiply(qd, _quat.conjugate(qr))[..., 1:]
     tn = np.linalg.norm(t, axis=-1)
-    lt = np.where((tn > 0)[..., None], t / np.where(tn > 0, tn, 1.0)[..., None], [0.0, 0.0, 1.0])
+    lt = np.where((tn > 0)[..., None], t / np.where(tn > 0, tn, 1.0)[..., None], [1.0, 0.0, 0.0])
     l = np.where(rot[..., None], l, lt)
     m = np.where(rot[..., None], m, 0.0)
     d = np.where(rot, d, tn)

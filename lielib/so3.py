@@ -192,7 +192,8 @@ def log(R, tol=ROTATION_TOL):
 
     # theta / sin(theta); its series converges only for theta < pi, hence the lower threshold.
     small = theta < 0.1
-    ratio = np.where(small, _series(theta * theta, _T_OVER_SIN), theta / np.where(small | (s == 0.0), 1.0, s))
+    safe_s = np.where(small | (s == 0.0), 1.0, s)
+    ratio = np.where(small, _series(theta * theta, _T_OVER_SIN), theta / safe_s)
     w_near_zero = ratio[..., None] * a
 
     S = 0.5 * (R + np.swapaxes(R, -1, -2)) - c[..., None, None] * _I3
@@ -314,7 +315,7 @@ def slerp(R0, R1, t, tol=ROTATION_TOL):
     shorter arc (``Log`` angle <= pi). ``t`` is a scalar or an array broadcasting against the
     batch shape of ``R0`` and ``R1``. Gallo (2022) eq. (279).
     """
-    R0 = _check.rotation(R0, "R0", tol)
+    R0, R1 = _check.rotation(R0, "R0", tol), _check.rotation(R1, "R1", tol)
     t = _check.array(t, "t", ())
     w = minus(R0, R1, tol)
     return R0 @ exp(t[..., None] * w)

@@ -1,0 +1,195 @@
+"""Timings of batched lielib against scipy and pytransform3d: ``python -m benchmarks.run``.
+
+For each operation and batch size n the table gives lielib's time per element and two ratios,
+other time / lielib time (so > 1 means lielib is faster):
+
+* scipy: the batched ``Rotation`` / ``RigidTransform`` call on the same n elements, with the
+  scipy objects built outside the timed region (only the operation itself is timed);
+* pytransform3d: its per-element function in a Python loop over min(n, 1000) elements (the
+  10^4 and 10^6 rows would take minutes otherwise), scaled to a per-element time.
+
+lielib's public functions validate their arguments (shape, finiteness, orthonormality of the
+rotation blocks); that cost is inside its timings, as it is for a user. scipy's dual-quaternion
+row times ``from_dual_quat``, compose and ``as_dual_quat``, as scipy has no dual-quaternion
+product. Each time is the best of ``--repeats`` runs, each run long enough (>= 20 ms, by
+repeating the call) to be above the clock's resolution. Nothing is asserted; ``--quick`` uses
+small n for a smoke run.
+"""
+
+import argparse
+import os
+import platform
+import time
+import warnings
+
+import numpy as np
+import scipy
+from scipy.spatial.transform import RigidTransform, Rotation
+
+import lielib
+from lielib import quaternion
+
+try:
+    from lielib import so3
+except ImportError:  # written concurrently; the rows needing it are skipped
+    so3 = None
+try:
+    from lielib import se3
+except ImportError:
+    se3 = None
+try:
+    from lielib import dualquat
+except ImportError:
+    dualquat = None
+
+try:
+    import pytransform3d
+    import pytransform3d.rotations as pr
+    import pytransform3d.transformations as pt
+except ImportError:
+    pytransform3d = pr = pt = None
+
+PT3D_MAX = 1000  # elements in pytransform3d's Python loop
+
+
+def best_time(fn, repeats, min_run=0.02):
+    """Best-of-``repeats`` seconds per call of ``fn``; each run repeats it to last ``min_run``."""
+    fn()  # warm up (imports, caches, first-touch of memory)
+    calls, t = 1, 0.0
+    while True:
+        start = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        t = time.perf_counter() - start
+        if t >= min_run:
+            break
+        calls *= 2 if t == 0 else max(2, int(np.ceil(min_run / t)))
+    best = t / calls
+    for _ in range(repeats - 1):
+        start = time.perf_counter()
+        for _ in range(calls):
+            fn()
+        best = min(best, (time.perf_counter() - start) / calls)
+    return best
+
+
+def loop(fn, *arrays):
+    """A per-element Python loop over the leading dimension of ``arrays``."""
+    def run():
+        for args in zip(*arrays):
+            fn(*args)
+    return run
+
+
+def unit_quaternions(rng, n):
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def cases(rng, n):
+    """(operation, lielib fn, scipy fn or None, pytransform3d loop builder or None)."""
+    m = min(n, PT3D_MAX)
+    rotvec = rng.normal(size=(n, 3))
+    rho = rng.normal(size=(n, 3))
+    xi = np.concatenate([rho, rotvec], axis=-1)             # lielib: (rho, phi)
+    exp_coords = np.concatenate([rotvec, rho], axis=-1)     # scipy and pytransform3d: (phi, rho)
+    points = rng.normal(size=(n, 3))
+    q1, q2 = unit_quaternions(rng, n), unit_quaternions(rng, n)
+    R1 = quaternion.to_matrix(q1)
+    R2 = quaternion.to_matrix(q2)
+    rot1, rot2 = Rotation.from_quat(q1, scalar_first=True), Rotation.from_quat(q2, scalar_first=True)
+    T1 = np.zeros((n, 4, 4))
+    T1[:, :3, :3], T1[:, :3, 3], T1[:, 3, 3] = R1, rho, 1.0
+    T2 = np.zeros((n, 4, 4))
+    T2[:, :3, :3], T2[:, :3, 3], T2[:, 3, 3] = R2, points, 1.0
+    tf1, tf2 = RigidTransform.from_matrix(T1), RigidTransform.from_matrix(T2)
+    dq1, dq2 = tf1.as_dual_quat(scalar_first=True), tf2.as_dual_quat(scalar_first=True)
+    hom = np.concatenate([points, np.ones((n, 1))], axis=-1)
+
+    out = []
+    if so3 is not None:
+        out += [
+            ("so3.exp", lambda: so3.exp(rotvec), lambda: Rotation.from_rotvec(rotvec).as_matrix(),
+             pr and loop(pr.matrix_from_compact_axis_angle, rotvec[:m])),
+            ("so3.log", lambda: so3.log(R1), lambda: Rotation.from_matrix(R1).as_rotvec(),
+             pr and loop(pr.compact_axis_angle_from_matrix, R1[:m])),
+        ]
+    out += [
+        ("so3 compose (R1 @ R2)", lambda: R1 @ R2, lambda: rot1 * rot2, None),
+        ("quaternion.multiply", lambda: quaternion.multiply(q1, q2), lambda: rot1 * rot2,
+         pr and loop(pr.concatenate_quaternions, q1[:m], q2[:m])),
+        ("quaternion.rotate", lambda: quaternion.rotate(q1, points), lambda: rot1.apply(points),
+         pr and loop(pr.q_prod_vector, q1[:m], points[:m])),
+    ]
+    if se3 is not None:
+        out += [
+            ("se3.exp", lambda: se3.exp(xi), lambda: RigidTransform.from_exp_coords(exp_coords),
+             pt and loop(pt.transform_from_exponential_coordinates, exp_coords[:m])),
+            ("se3.log", lambda: se3.log(T1), lambda: tf1.as_exp_coords(),
+             pt and loop(pt.exponential_coordinates_from_transform, T1[:m])),
+            ("se3.compose", lambda: se3.compose(T1, T2), lambda: tf1 * tf2,
+             pt and loop(lambda a, b: pt.concat(b, a), T1[:m], T2[:m])),
+            ("se3.act", lambda: se3.act(T1, points), lambda: tf1.apply(points),
+             pt and loop(pt.transform, T1[:m], hom[:m])),
+        ]
+    if dualquat is not None:
+        out += [
+            ("dualquat.multiply", lambda: dualquat.multiply(dq1, dq2),
+             lambda: (RigidTransform.from_dual_quat(dq1, scalar_first=True)
+                      * RigidTransform.from_dual_quat(dq2, scalar_first=True)
+                      ).as_dual_quat(scalar_first=True),
+             pt and loop(pt.concatenate_dual_quaternions, dq1[:m], dq2[:m])),
+        ]
+    return out, m
+
+
+def print_environment():
+    print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
+          f"pytransform3d {getattr(pytransform3d, '__version__', 'not installed')}, "
+          f"lielib {lielib.__version__}; {os.cpu_count()} CPUs")
+    missing = [name for name, mod in [("so3", so3), ("se3", se3), ("dualquat", dualquat)]
+               if mod is None]
+    if missing:
+        print(f"lielib modules missing, rows skipped: {', '.join(missing)}")
+    try:
+        from threadpoolctl import threadpool_info
+        for pool in threadpool_info():
+            print(f"threadpool: {pool.get('internal_api')} {pool.get('version')} "
+                  f"num_threads={pool.get('num_threads')} ({pool.get('filepath')})")
+    except ImportError:
+        blas = np.show_config(mode="dicts")["Build Dependencies"]["blas"]
+        print(f"threadpoolctl not installed; numpy BLAS: {blas.get('name')} {blas.get('version')}")
+    env = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+           if k in os.environ}
+    print(f"thread environment: {env or 'none set'}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="n = 10, 100, 1000 only")
+    ap.add_argument("--repeats", type=int, default=5, help="best of this many runs (default 5)")
+    args = ap.parse_args(argv)
+    sizes = [10, 100, 1000] if args.quick else [10**2, 10**4, 10**6]
+
+    print_environment()
+    print(f"pytransform3d: Python loop over min(n, {PT3D_MAX}) elements, scaled per element. "
+          "Ratios: other time / lielib time (> 1: lielib faster).")
+    header = f"{'operation':<24}{'n':>9}{'lielib s/elem':>15}{'scipy ratio':>13}{'pt3d ratio':>12}"
+    print(header)
+    print("-" * len(header))
+    rng = np.random.default_rng(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # pytransform3d's checks may warn on rounding
+        for n in sizes:
+            rows, m = cases(rng, n)
+            for name, ours, theirs, pt3d in rows:
+                t = best_time(ours, args.repeats) / n
+                s = best_time(theirs, args.repeats) / n / t if theirs else None
+                p = best_time(pt3d, max(1, args.repeats // 2)) / m / t if pt3d else None
+                fmt = lambda r: f"{r:>12.2f}" if r is not None else f"{'-':>12}"
+                print(f"{name:<24}{n:>9}{t:>15.3e} {fmt(s)}{fmt(p)}")
+            print()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,300 @@
+"""The rigid-motion group SE(3): homogeneous matrices and twists.
+
+Conventions (the book's conventions page states them all):
+
+* a pose is a (4, 4) matrix ``T = [[R, t], [0, 1]]`` acting on points, ``p' = R p + t``;
+* the tangent vector is ``xi = (rho, phi)``, translation part FIRST, as in Gallo (2022)
+  eq. (334) (``tau = [s, r]``) and Barfoot; ``Exp(xi) = expm(hat(xi)) = [[Exp(phi), V(phi) rho],
+  [0, 1]]`` with ``V = J_l`` of SO(3). Libraries that order twists (omega, v) -- scipy's
+  ``RigidTransform.from_exp_coords``, pytransform3d, Modern Robotics -- are the swapped order;
+* perturbations are right (local) by default: ``plus(T, xi) = T Exp(xi)``,
+  ``minus(X, Y) = Log(X^-1 Y)``; the left (global) ones carry ``_left``;
+* Jacobians follow ``Exp(xi + d) ~ Exp(xi) Exp(J_r(xi) d) ~ Exp(J_l(xi) d) Exp(xi)``;
+* leading dimensions broadcast, trailing dimensions are the object; float64 throughout.
+
+Sources: E. Gallo (2022), sections 6.3-6.4 (homogeneous matrix, exp, log), 6.8 (plus/minus),
+6.11 (adjoint) and 6.13 with eq. (441) and Table 16 (Jacobians, Barfoot's Q matrix) --
+``seeds/002_16dc2a4a14007e59.txt``.
+"""
+
+from fractions import Fraction
+from math import factorial
+
+import numpy as np
+
+from . import _check, so3
+
+__all__ = [
+    "hat", "vee", "exp", "log", "adjoint",
+    "jac_right", "jac_left", "jac_right_inv", "jac_left_inv", "q_matrix",
+    "compose", "inverse", "act", "from_rt", "to_rt",
+    "plus", "minus", "plus_left", "minus_left", "interpolate", "random",
+]
+
+#: Tolerance for arguments that must be poses (rotation block and bottom row).
+POSE_TOL = so3.ROTATION_TOL
+#: Below this angle the coefficients of Q (eq. 441) come from their Taylor series; the
+#: closed forms cancel like theta^4 and need the larger threshold.
+SERIES_BELOW_Q = 2.0
+
+# (theta - sin)/theta^3, (theta^2 + 2 cos - 2)/(2 theta^4), (2 theta - 3 sin + theta cos)/(2 theta^5)
+# as series in theta^2 (entire functions; 14 terms truncate below 1e-18 at theta = 2).
+_Q1 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 3))) for k in range(14))
+_Q2 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 4))) for k in range(14))
+_Q3 = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in range(14))
+
+
+def _coefficient(theta, coeffs, closed_form):
+    small = theta < SERIES_BELOW_Q
+    safe = np.where(small, 1.0, theta)
+    return np.where(small, so3._series(theta * theta, coeffs), closed_form(safe))
+
+
+def _split(xi, name="xi"):
+    xi = _check.array(xi, name, (6,))
+    return xi, xi[..., :3], xi[..., 3:]
+
+
+# ---------------------------------------------------------------------------------------------
+# Lie algebra
+
+
+def hat(xi):
+    """Twist matrix ``hat(xi) = [[hat(phi), rho], [0, 0]]`` of ``xi = (rho, phi)``.
+
+    Gallo (2022) eq. (328). (..., 6) -> (..., 4, 4).
+    """
+    xi, rho, phi = _split(xi)
+    X = np.zeros(xi.shape[:-1] + (4, 4))
+    X[..., :3, :3] = so3.hat(phi)
+    X[..., :3, 3] = rho
+    return X
+
+
+def vee(X):
+    """``(rho, phi)`` of a twist matrix: ``rho = X[:3, 3]``, ``phi = so3.vee(X[:3, :3])``.
+
+    Reads the entries (the skew part of the rotation block, see :func:`lielib.so3.vee`); the
+    bottom row is ignored. (..., 4, 4) -> (..., 6).
+    """
+    X = _check.array(X, "X", (4, 4))
+    return np.concatenate([X[..., :3, 3], so3.vee(X[..., :3, :3])], axis=-1)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exponential and logarithm
+
+
+def exp(xi):
+    """``Exp(rho, phi) = [[Exp(phi), J_l(phi) rho], [0, 1]]``.
+
+    Gallo (2022) eq. (335) writes the translation as ``((I - Exp(r)) hat(r) s + r r^T s)/|r|^2``,
+    which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there.
+    (..., 6) -> (..., 4, 4).
+    """
+    xi, rho, phi = _split(xi)
+    T = np.zeros(xi.shape[:-1] + (4, 4))
+    T[..., :3, :3] = so3.exp(phi)
+    T[..., :3, 3] = (so3.jac_left(phi) @ rho[..., None])[..., 0]
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def log(T, tol=POSE_TOL):
+    """``Log(T) = (J_l^-1(phi) t, phi)`` with ``phi = so3.log(R)``, angle in ``[0, pi]``.
+
+    Gallo (2022) eq. (337) solves the linear system of eq. (335); ``J_l^-1`` is its closed-form
+    solution and stays regular at pi. At angle pi the sign of ``phi`` follows
+    :func:`lielib.so3.log` and ``rho`` is consistent with it. (..., 4, 4) -> (..., 6).
+    """
+    T = _check.pose(T, "T", tol)
+    phi = so3.log(T[..., :3, :3], tol)
+    rho = (so3.jac_left_inv(phi) @ T[..., :3, 3:4])[..., 0]
+    return np.concatenate([rho, phi], axis=-1)
+
+
+def adjoint(T, tol=POSE_TOL):
+    """Adjoint in (rho, phi) order: ``Ad_T = [[R, hat(t) R], [0, R]]``, ``Ad_T xi = vee(T hat(xi) T^-1)``.
+
+    Gallo (2022) eq. (434). (..., 4, 4) -> (..., 6, 6).
+    """
+    T = _check.pose(T, "T", tol)
+    R, t = T[..., :3, :3], T[..., :3, 3]
+    A = np.zeros(T.shape[:-2] + (6, 6))
+    A[..., :3, :3] = R
+    A[..., :3, 3:] = so3.hat(t) @ R
+    A[..., 3:, 3:] = R
+    return A
+
+
+# ---------------------------------------------------------------------------------------------
+# Jacobians of Exp
+
+
+def q_matrix(xi):
+    """Barfoot's ``Q(rho, phi)``, the upper-right block of ``J_l(xi)`` (Gallo 2022, eq. 441)::
+
+        Q = 1/2 P + (t - sin t)/t^3 (F P + P F + F P F)
+              + (t^2 + 2 cos t - 2)/(2 t^4) (F^2 P + P F^2 - 3 F P F)
+              + (2 t - 3 sin t + t cos t)/(2 t^5) (F P F^2 + F^2 P F)
+
+    with ``P = hat(rho)``, ``F = hat(phi)``, ``t = |phi|``; Gallo prints the last two
+    coefficients as ``-(1 - t^2/2 - cos t)/t^4`` and
+    ``-1/2 [(1 - t^2/2 - cos t)/t^4 - 3 (t - sin t - t^3/6)/t^5]``, the same functions.
+    Series below ``SERIES_BELOW_Q``. (..., 6) -> (..., 3, 3).
+    """
+    xi, rho, phi = _split(xi)
+    theta = np.linalg.norm(phi, axis=-1)
+    P, F = so3.hat(rho), so3.hat(phi)
+    c1 = _coefficient(theta, _Q1, lambda t: (t - np.sin(t)) / t ** 3)[..., None, None]
+    c2 = _coefficient(theta, _Q2, lambda t: (t * t + 2.0 * np.cos(t) - 2.0) / (2.0 * t ** 4))
+    c3 = _coefficient(theta, _Q3,
+                      lambda t: (2.0 * t - 3.0 * np.sin(t) + t * np.cos(t)) / (2.0 * t ** 5))
+    c2, c3 = c2[..., None, None], c3[..., None, None]
+    FP, PF, FPF = F @ P, P @ F, F @ P @ F
+    return (0.5 * P + c1 * (FP + PF + FPF) + c2 * (F @ FP + PF @ F - 3.0 * FPF)
+            + c3 * (FPF @ F + F @ FPF))
+
+
+def jac_left(xi):
+    """Left Jacobian ``J_l(xi) = [[J_l(phi), Q(rho, phi)], [0, J_l(phi)]]``.
+
+    ``Exp(xi + d) ~ Exp(J_l(xi) d) Exp(xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
+    """
+    xi, rho, phi = _split(xi)
+    J = np.zeros(xi.shape[:-1] + (6, 6))
+    Jl = so3.jac_left(phi)
+    J[..., :3, :3] = Jl
+    J[..., :3, 3:] = q_matrix(xi)
+    J[..., 3:, 3:] = Jl
+    return J
+
+
+def jac_right(xi):
+    """Right Jacobian ``J_r(xi) = J_l(-xi)``; ``Exp(xi + d) ~ Exp(xi) Exp(J_r(xi) d)``.
+
+    Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
+    """
+    xi = _check.array(xi, "xi", (6,))
+    return jac_left(-xi)
+
+
+def jac_left_inv(xi):
+    """``J_l^-1(xi) = [[J_l^-1(phi), -J_l^-1(phi) Q J_l^-1(phi)], [0, J_l^-1(phi)]]``.
+
+    Gallo (2022) Table 16; regular up to and at angle pi. (..., 6) -> (..., 6, 6).
+    """
+    xi, rho, phi = _split(xi)
+    Ji = so3.jac_left_inv(phi)
+    J = np.zeros(xi.shape[:-1] + (6, 6))
+    J[..., :3, :3] = Ji
+    J[..., :3, 3:] = -Ji @ q_matrix(xi) @ Ji
+    J[..., 3:, 3:] = Ji
+    return J
+
+
+def jac_right_inv(xi):
+    """``J_r^-1(xi) = J_l^-1(-xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6)."""
+    xi = _check.array(xi, "xi", (6,))
+    return jac_left_inv(-xi)
+
+
+# ---------------------------------------------------------------------------------------------
+# Group operations
+
+
+def compose(T1, T2, tol=POSE_TOL):
+    """``T1 T2`` (batched matrix product; leading dimensions broadcast)."""
+    return _check.pose(T1, "T1", tol) @ _check.pose(T2, "T2", tol)
+
+
+def inverse(T, tol=POSE_TOL):
+    """``T^-1 = [[R^T, -R^T t], [0, 1]]`` (closed form, exact for any pose)."""
+    T = _check.pose(T, "T", tol)
+    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
+    out = np.zeros_like(T)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -(Rt @ T[..., :3, 3:4])[..., 0]
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def act(T, p, tol=POSE_TOL):
+    """Transform points: ``T . p = R p + t``; ``T`` (..., 4, 4) and ``p`` (..., 3) broadcast."""
+    T = _check.pose(T, "T", tol)
+    p = _check.array(p, "p", (3,))
+    return (T[..., :3, :3] @ p[..., None])[..., 0] + T[..., :3, 3]
+
+
+def from_rt(R, t, tol=POSE_TOL):
+    """Pose ``[[R, t], [0, 1]]`` from a rotation (..., 3, 3) and a translation (..., 3)."""
+    R = _check.rotation(R, "R", tol)
+    t = _check.array(t, "t", (3,))
+    shape = np.broadcast_shapes(R.shape[:-2], t.shape[:-1])
+    T = np.zeros(shape + (4, 4))
+    T[..., :3, :3] = R
+    T[..., :3, 3] = t
+    T[..., 3, 3] = 1.0
+    return T
+
+
+def to_rt(T, tol=POSE_TOL):
+    """``(R, t)`` of a pose: rotation (..., 3, 3) and translation (..., 3), as copies."""
+    T = _check.pose(T, "T", tol)
+    return T[..., :3, :3].copy(), T[..., :3, 3].copy()
+
+
+# ---------------------------------------------------------------------------------------------
+# Plus, minus, interpolation
+
+
+def plus(T, xi, tol=POSE_TOL):
+    """Right (local) plus ``T (+) xi = T Exp(xi)``. Gallo (2022) eq. (409)."""
+    return _check.pose(T, "T", tol) @ exp(xi)
+
+
+def minus(X, Y, tol=POSE_TOL):
+    """Right (local) minus ``Y (-) X = Log(X^-1 Y)``; ``plus(X, minus(X, Y)) == Y``.
+
+    Gallo (2022) eq. (413).
+    """
+    X, Y = _check.pose(X, "X", tol), _check.pose(Y, "Y", tol)
+    return log(inverse(X, tol) @ Y, 2.0 * tol)
+
+
+def plus_left(T, xi, tol=POSE_TOL):
+    """Left (global) plus ``xi [+] T = Exp(xi) T``. Gallo (2022) eq. (411)."""
+    return exp(xi) @ _check.pose(T, "T", tol)
+
+
+def minus_left(X, Y, tol=POSE_TOL):
+    """Left (global) minus ``Y [-] X = Log(Y X^-1)``; ``plus_left(X, minus_left(X, Y)) == Y``.
+
+    Gallo (2022) eq. (415).
+    """
+    X, Y = _check.pose(X, "X", tol), _check.pose(Y, "Y", tol)
+    return log(Y @ inverse(X, tol), 2.0 * tol)
+
+
+def interpolate(T0, T1, t, tol=POSE_TOL):
+    """Geodesic interpolation ``T(t) = T0 Exp(t Log(T0^-1 T1))``.
+
+    Constant body twist (a screw motion), ``T(0) = T0``, ``T(1) = T1``; the same path as the
+    ScLERP of unit dual quaternions (Gallo 2022, eq. 408). ``t`` is a scalar or an array
+    broadcasting against the batch shape of ``T0`` and ``T1``.
+    """
+    T0, T1 = _check.pose(T0, "T0", tol), _check.pose(T1, "T1", tol)
+    t = _check.array(t, "t", ())
+    xi = minus(T0, T1, tol)
+    return T0 @ exp(t[..., None] * xi)
+
+
+def random(rng=None, size=(), translation_scale=1.0):
+    """Random poses of batch shape ``size``: Haar-uniform rotation, translation
+    ``translation_scale * N(0, I_3)``. ``rng`` as in :func:`lielib.so3.random`.
+    """
+    rng = np.random.default_rng(rng)
+    size = (size,) if np.isscalar(size) else tuple(size)
+    R = so3.random(rng, size)
+    t = translation_scale * rng.standard_normal(size + (3,))
+    return from_rt(R, t)
