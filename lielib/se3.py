@@ -37,8 +37,8 @@ POSE_TOL = so3.ROTATION_TOL
 #: closed forms cancel like theta^4 and need the larger threshold.
 SERIES_BELOW_Q = 2.0
 
-# (theta - sin)/theta^3, (theta^2 + 2 cos - 2)/(2 theta^4), (2 theta - 3 sin + theta cos)/(2 theta^5)
-# as series in theta^2 (entire functions; 14 terms truncate below 1e-18 at theta = 2).
+# (t - sin t)/t^3, (t^2 + 2 cos t - 2)/(2 t^4), (2 t - 3 sin t + t cos t)/(2 t^5) as series in
+# t^2 (entire functions; 14 terms truncate below 1e-18 at t = 2).
 _Q1 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 3))) for k in range(14))
 _Q2 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 4))) for k in range(14))
 _Q3 = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in range(14))
@@ -114,7 +114,9 @@ def log(T, tol=POSE_TOL):
 
 
 def adjoint(T, tol=POSE_TOL):
-    """Adjoint in (rho, phi) order: ``Ad_T = [[R, hat(t) R], [0, R]]``, ``Ad_T xi = vee(T hat(xi) T^-1)``.
+    """Adjoint in (rho, phi) order, ``Ad_T = [[R, hat(t) R], [0, R]]``.
+
+    ``Ad_T xi = vee(T hat(xi) T^-1)``, so ``T Exp(xi) T^-1 = Exp(Ad_T xi)``.
 
     Gallo (2022) eq. (434). (..., 4, 4) -> (..., 6, 6).
     """

@@ -63,9 +63,10 @@ def _coefficients(term, n):
 
 # Taylor coefficients in powers of theta^2; 12-14 terms leave a truncation error below 1e-18
 # at the thresholds (the cot series converges for theta < 2 pi, the others everywhere).
-_SIN_OVER = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 1)), 12)      # sin t / t
-_ONE_MINUS_COS = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 2)), 12)  # (1-cos t)/t^2
-_T_MINUS_SIN = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 3)), 12)    # (t-sin t)/t^3
+# sin t / t, (1 - cos t) / t^2, (t - sin t) / t^3:
+_SIN_OVER = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 1)), 12)
+_ONE_MINUS_COS = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 2)), 12)
+_T_MINUS_SIN = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 3)), 12)
 # 1/t^2 - cot(t/2)/(2t) = sum_{n>=1} (-1)^(n+1) B_2n t^(2n-2) / (2n)!
 _INV_COT = _coefficients(lambda k: (-1) ** k * _B2N[k] / factorial(2 * k + 2), 12)
 # t/sin t = sum_{n>=0} (-1)^(n+1) (2^2n - 2) B_2n t^2n / (2n)!
@@ -145,8 +146,8 @@ def vee(W, tol=None):
     if tol is not None:
         sym = np.abs(W + np.swapaxes(W, -1, -2)).max(initial=0.0)
         if sym > tol:
-            raise ValueError(
-                f"W is not skew-symmetric (max |W + W^T| = {sym:.3g}, tol {tol:g}; shape {W.shape})")
+            raise ValueError(f"W is not skew-symmetric (max |W + W^T| = {sym:.3g}, "
+                             f"tol {tol:g}; shape {W.shape})")
     return 0.5 * np.stack([W[..., 2, 1] - W[..., 1, 2],
                            W[..., 0, 2] - W[..., 2, 0],
                            W[..., 1, 0] - W[..., 0, 1]], axis=-1)
@@ -157,7 +158,7 @@ def vee(W, tol=None):
 
 
 def exp(w):
-    """Rodrigues' formula ``Exp(w) = I + (sin t / t) hat(w) + ((1 - cos t) / t^2) hat(w)^2``, t = |w|.
+    """Rodrigues' formula ``Exp(w) = I + (sin t/t) hat(w) + ((1 - cos t)/t^2) hat(w)^2``, t = |w|.
 
     Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
     """
