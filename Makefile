@@ -6,6 +6,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.stamp
 MATHJAX := book/_assets/mathjax
 MATHJAX_VERSION := 3.2.2
+MESHCAT := book/_assets/meshcat
 # CI forces execution of every notebook; a user's rebuild may use the cache.
 EXECUTE ?= $(if $(CI),force,cache)
 
@@ -21,12 +22,20 @@ $(STAMP): requirements.txt pyproject.toml
 	touch $(STAMP)
 
 # MathJax comes from the npm registry at set-up time, so a reader's browser never fetches it.
-assets: $(MATHJAX)/tex-chtml.js
+assets: $(MATHJAX)/tex-chtml.js $(MESHCAT)/main.min.js
 $(MATHJAX)/tex-chtml.js:
 	rm -rf .cache/npm && mkdir -p .cache/npm $(MATHJAX)
 	cd .cache/npm && npm pack --silent mathjax@$(MATHJAX_VERSION) >/dev/null && tar xzf mathjax-$(MATHJAX_VERSION).tgz
 	cp -r .cache/npm/package/es5/. $(MATHJAX)/
 	cd $(MATHJAX) && rm -rf sre a11y ui/safe.js *-full*.js *svg*.js output/svg* node-main.js
+
+# meshcat's 3-d viewer (three.js included) ships once with the book, copied with its licence
+# from the pinned meshcat package in the venv; every scene loads it from _static/meshcat/.
+$(MESHCAT)/main.min.js: $(STAMP)
+	mkdir -p $(MESHCAT)
+	$(PY) -c "import importlib.util as u, pathlib, shutil, sys; \
+	d = pathlib.Path(u.find_spec('meshcat').origin).parent / 'viewer' / 'dist'; \
+	[shutil.copy(d / f, sys.argv[1]) for f in ('main.min.js', 'main.min.js.LICENSE.txt')]" $(MESHCAT)
 
 book: venv assets
 	EXECUTE=$(EXECUTE) $(PY) -m tools.build_book
@@ -43,4 +52,4 @@ bench: venv
 	$(PY) -m benchmarks.run
 
 clean:
-	rm -rf _build .cache $(MATHJAX)
+	rm -rf _build .cache $(MATHJAX) $(MESHCAT)

@@ -3,7 +3,7 @@ title: Rigid-body kinematics under uncertainty
 author: The book's developers
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: [_build, .venv, .cache, exercises, "**.ipynb_checkpoints", README.md]
+exclude_patterns: [_build, .venv, .cache, .pytest_cache, .hypothesis, exercises, "**.ipynb_checkpoints", README.md]
 
 execute:
   # `make book` reuses the cache; CI (and `EXECUTE=force`) runs every notebook again.
@@ -27,6 +27,8 @@ launch_buttons:
   thebe: false
 
 sphinx:
+  # Book builds make the 3-d scenes load the viewer shipped in _static (lielib/viz/sphinx.py).
+  extra_extensions: [lielib.viz.sphinx]
   config:
     # MathJax comes from a local copy (`make assets`), never from a CDN.
     mathjax_path: mathjax/tex-chtml.js

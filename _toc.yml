@@ -5,6 +5,7 @@ parts:
     chapters:
       - file: book/preface/how-to-read
       - file: book/preface/conventions
+      - file: book/gallery
   - caption: I Frames and rotations
     chapters:
       - file: book/part1/index

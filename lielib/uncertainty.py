@@ -130,7 +130,7 @@ def _congruence(J, S):
 
 
 def _minus(G, T_mean, T, side):
-    """Tangent vector of ``T`` at ``T_mean``: ``Log(T_mean^-1 T)`` (right) or ``Log(T T_mean^-1)``."""
+    """``T`` seen from ``T_mean``: ``Log(T_mean^-1 T)`` (right) or ``Log(T T_mean^-1)`` (left)."""
     if side == "right":
         return G.log(G.inverse(T_mean) @ T, 2.0 * so3.ROTATION_TOL)
     return G.log(T @ G.inverse(T_mean), 2.0 * so3.ROTATION_TOL)
@@ -284,6 +284,8 @@ def compose(T1, S1, T2, S2, side="right", S12=None):
     side = _side(side)
     G, T1, S1 = _mean_and_cov(T1, S1, "T1", "S1")
     _, T2, S2 = _mean_and_cov(T2, S2, "T2", "S2", group=G)
+    _batch(T1.shape[:-2], S1.shape[:-2], T2.shape[:-2], S2.shape[:-2],
+           names=("T1", "S1", "T2", "S2"))
     J1, J2 = jac_compose(T1, T2, side)
     S = J1 @ S1 @ _t(J1) + J2 @ S2 @ _t(J2)
     if S12 is not None:
@@ -384,8 +386,11 @@ def fourth_order_terms(S1, S2):
     blocks. On SO(3) (3x3 inputs) only the rotation blocks remain:
     ``(<<S1>> S2 + S2 <<S1>> + <<S2>> S1 + S1 <<S2>>) / 12 + <<S1, S2>> / 4``.
     """
-    S1, S2 = np.asarray(S1, dtype=np.float64), np.asarray(S2, dtype=np.float64)
-    if S1.shape[-1] == 3:
+    d = np.shape(S1)[-1] if np.ndim(S1) else 0
+    if d not in (3, 6):
+        raise ValueError(f"S1 must have shape (..., 6, 6) or (..., 3, 3), got shape {np.shape(S1)}")
+    S1, S2 = _check.covariance(S1, "S1", d), _check.covariance(S2, "S2", d)
+    if d == 3:
         A1, A2 = _covop1(S1), _covop1(S2)
         return _sym((A1 @ S2 + S2 @ _t(A1) + A2 @ S1 + S1 @ _t(A2)) / 12.0 + _covop2(S1, S2) / 4.0)
 
@@ -436,10 +441,10 @@ def compose_fourth_order(T1, S1, T2, S2, side="left"):
 
 
 def sample(T, S, n, rng, side="right"):
-    """``n`` samples ``T Exp(xi)`` (right) or ``Exp(xi) T`` (left), ``xi ~ N(0, S)``: (n, ..., k, k).
+    """``n`` samples ``T Exp(xi)`` (right) or ``Exp(xi) T`` (left) with ``xi ~ N(0, S)``.
 
-    ``rng`` is a ``numpy.random.Generator`` or a seed. A singular (semi-definite) ``S`` is
-    allowed: the factor comes from its eigen-decomposition then.
+    Shape (n, ..., k, k). ``rng`` is a ``numpy.random.Generator`` or a seed. A singular
+    (semi-definite) ``S`` is allowed: the factor comes from its eigen-decomposition then.
     """
     side = _side(side)
     G, T, S = _mean_and_cov(T, S)

@@ -1,0 +1,1326 @@
+"""The checks behind the exercises' tests.
+
+Every exercise's tests call :func:`check` with the name of the function a student wrote. It runs
+the function on seeded random cases, safely (a time limit per question, printed output capped,
+exceptions caught, forbidden library calls caught), compares each answer with a reference and,
+when the answer is wrong, names the likely mistake: a sign, R against R^T, a left against a right
+perturbation, a dropped term, degrees against radians.
+
+The references come from the exact, nonlinear models of each exercise (products of frames,
+Exp and Log from :mod:`lielib`), differentiated numerically, or from :mod:`lielib.uncertainty`
+for covariances; never from the closed forms the exercises ask for. The mistakes named here are
+found the same way, by changing the model (a left perturbation in place of a right one, angles
+read as degrees, a term switched off) or the answer (its sign, its transpose, its parts swapped).
+Mistakes that can only be spotted by writing a wrong closed form live in the hidden tests.
+
+Environment variable ``LIELIB_EXERCISE_TIME_LIMIT``: seconds a student's functions may run in
+one test case, all calls together (default 30).
+"""
+
+import contextlib
+import copy
+import io
+import math
+import os
+import signal
+import sys
+import threading
+import time
+import traceback
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy import optimize
+
+from lielib import se3, so3, uncertainty
+
+TIME_LIMIT = float(os.environ.get("LIELIB_EXERCISE_TIME_LIMIT", "30"))
+OUTPUT_LIMIT = 100_000  # characters a function may print in one test case
+X_AXIS = np.array([1.0, 0.0, 0.0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Running a student's function safely
+
+
+class _OutOfTime(BaseException):
+    """Raised inside a student's function when its time is up.
+
+    A BaseException, so that ``except Exception`` in the student's code cannot swallow it."""
+
+
+class _ForbiddenCall(BaseException):
+    """Raised when a student's function calls the library function it is asked to write."""
+
+
+class _Capped(io.TextIOBase):
+    """A text stream that counts what is written and keeps only the beginning."""
+
+    def __init__(self, limit):
+        self.limit, self.size, self.head = limit, 0, []
+
+    def writable(self):
+        return True
+
+    def write(self, s):
+        if self.size < self.limit:
+            self.head.append(s[: self.limit - self.size])
+        self.size += len(s)
+        return len(s)
+
+
+@contextlib.contextmanager
+def _time_limit(seconds):
+    # SIGALRM only works in the main thread; elsewhere (never in a kernel or pytest) no limit.
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def alarm(signum, frame):
+        raise _OutOfTime
+
+    previous = signal.signal(signal.SIGALRM, alarm)
+    # The timer repeats, so a bare `except:` in a loop cannot outlast it.
+    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-3), 0.2)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+@contextlib.contextmanager
+def _forbidding(fn, forbidden):
+    """Replace each forbidden function, in its module and in ``fn``'s globals, by a trap."""
+    patches = []
+
+    def trap(f):
+        def forbidden_call(*args, **kwargs):
+            raise _ForbiddenCall(f"{f.__module__}.{f.__name__}")
+        return forbidden_call
+
+    traps = {id(f): trap(f) for f in forbidden}
+    for f in forbidden:
+        module = sys.modules[f.__module__]
+        patches.append((module.__dict__, f.__name__, f))
+    scope = getattr(fn, "__globals__", {})
+    patches += [(scope, name, value) for name, value in list(scope.items())
+                if callable(value) and id(value) in traps]
+    for where, name, value in patches:
+        where[name] = traps[id(value)]
+    try:
+        yield
+    finally:
+        for where, name, value in reversed(patches):
+            where[name] = value
+
+
+class Budget:
+    """The time a question's function may use, over all its calls in one test case."""
+
+    def __init__(self, seconds=None):
+        self.seconds = TIME_LIMIT if seconds is None else seconds
+        self.used = 0.0
+
+    def left(self):
+        return self.seconds - self.used
+
+
+def call(fn, name, args, budget, forbidden=()):
+    """``fn(*args)`` with a time limit, capped output and forbidden calls trapped.
+
+    Any failure becomes an AssertionError whose message says what happened, in terms a student
+    can act on; a passing result is returned unchanged.
+    """
+    if fn is None:
+        raise AssertionError(
+            f"`{name}` is not defined: run the cell that defines it (if that cell raised an "
+            "error, fix the error first)")
+    if not callable(fn):
+        raise AssertionError(f"`{name}` must be a function, but it is a {type(fn).__name__}")
+    if budget.left() <= 0:
+        raise AssertionError(f"{name} used up its time limit of {budget.seconds:g} s")
+    args = copy.deepcopy(args)  # a function that modifies its inputs must not spoil the check
+    out = _Capped(OUTPUT_LIMIT)
+    start = time.monotonic()
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+            with _forbidding(fn, forbidden), _time_limit(budget.left()):
+                result = fn(*args)
+    except _OutOfTime:
+        raise AssertionError(
+            f"{name} did not finish within the time limit of {budget.seconds:g} s for this "
+            "test (an endless loop, or a loop over far too many samples?)") from None
+    except _ForbiddenCall as e:
+        raise AssertionError(
+            f"{name} calls {e}, the very function this exercise asks you to write: write it "
+            "from the formula instead (numpy and lielib's groups are fine)") from None
+    except KeyboardInterrupt:
+        raise AssertionError(f"{name} was interrupted") from None
+    except BaseException as e:  # noqa: BLE001 - a student's error of any kind is feedback
+        where = _student_line(e)
+        raise AssertionError(
+            f"{name} raised {type(e).__name__}: {_short(str(e))}{where}") from None
+    finally:
+        budget.used += time.monotonic() - start
+    if out.size > OUTPUT_LIMIT:
+        raise AssertionError(
+            f"{name} printed {out.size / 1e6:.2f} MB while being checked (the limit is "
+            f"{OUTPUT_LIMIT // 1000} kB): remove the print calls from your function")
+    return result
+
+
+def _short(text, limit=300):
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit] + " ..."
+
+
+def _student_line(e):
+    frames = [f for f in traceback.extract_tb(e.__traceback__)
+              if os.path.basename(f.filename) != "kinecheck.py"]
+    if not frames:
+        return ""
+    f = frames[-1]
+    return f" (in {f.name}, line {f.lineno}: {_short(f.line or '', 120)})"
+
+
+# ---------------------------------------------------------------------------------------------
+# Reading an answer
+
+
+@dataclass
+class Part:
+    """One returned array: its name in messages, its shape, and named blocks to diagnose."""
+    name: str
+    shape: tuple
+    blocks: tuple = ()  # (label, row slice, column slice)
+    allow_inf: bool = False
+
+
+def as_array(value, part, fname):
+    """``value`` as a float array of ``part.shape``; an AssertionError naming what is wrong."""
+    what = f"{fname}'s {part.name}" if part.name else fname
+    if value is None:
+        raise AssertionError(
+            f"{what} is None: the function has no `return` yet (does it still contain `...`?)")
+    if value is Ellipsis:
+        raise AssertionError(f"{what} is `...`: replace the `...` by your code")
+    if np.iscomplexobj(value):
+        raise AssertionError(f"{what} is complex; a real array is expected")
+    try:
+        a = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise AssertionError(
+            f"{what} is a {type(value).__name__}, not an array of numbers") from None
+    if a.shape != tuple(part.shape):
+        hint = ""
+        if a.shape == tuple(part.shape)[::-1] and a.ndim == 2:
+            hint = " (transposed?)"
+        elif a.size == math.prod(part.shape):
+            hint = " (the right number of entries in the wrong layout)"
+        raise AssertionError(f"{what} has shape {a.shape}; expected {tuple(part.shape)}{hint}")
+    bad = np.isnan(a) if part.allow_inf else ~np.isfinite(a)
+    if bad.any():
+        where = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise AssertionError(f"{what} contains NaN or inf (first at index {where})")
+    return a
+
+
+def read_answer(value, parts, fname):
+    """Split a returned value into the arrays of ``parts`` (a tuple when there are several)."""
+    if len(parts) == 1:
+        return (as_array(value, parts[0], fname),)
+    names = ", ".join(p.name for p in parts)
+    if value is None:
+        raise AssertionError(
+            f"{fname} returned None: the function has no `return` yet (does it still "
+            "contain `...`?)")
+    if not isinstance(value, (tuple, list)) or len(value) != len(parts):
+        raise AssertionError(f"{fname} must return a tuple ({names}); it returned "
+                             f"{type(value).__name__}" + (
+                                 f" of length {len(value)}" if isinstance(value, (tuple, list))
+                                 else ""))
+    return tuple(as_array(v, p, fname) for v, p in zip(value, parts))
+
+
+# ---------------------------------------------------------------------------------------------
+# Comparing an answer with the reference and naming the mistake
+
+
+def _close(a, b, tol):
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape:
+        return False
+    fin = np.isfinite(b)
+    if not np.array_equal(fin, np.isfinite(a)) or not np.array_equal(a[~fin], b[~fin]):
+        return False
+    scale = max(1.0, float(np.abs(b[fin]).max(initial=0.0)))
+    return bool(np.all(np.abs(a[fin] - b[fin]) <= tol * scale))
+
+
+def _all_close(got, want, tol):
+    return all(_close(g, w, tol) for g, w in zip(got, want))
+
+
+def _block_diagnosis(g, w, part, tol):
+    """Name the first wrong block of a matrix answer and what is wrong with it."""
+    for label, rows, cols in part.blocks:
+        gb, wb = g[rows, cols], w[rows, cols]
+        if _close(gb, wb, tol):
+            continue
+        if _close(gb, -wb, tol):
+            return f"the block {label} has the opposite sign"
+        if _close(gb, 0 * wb, tol):
+            return f"the block {label} is zero: that term is missing"
+        if gb.shape[0] == gb.shape[1] and _close(gb, wb.T, tol):
+            return f"the block {label} is transposed (R^T in place of R, or the reverse?)"
+        return f"the block {label} is wrong"
+    return None
+
+
+def diagnose(got, want, parts, variants, tol):
+    """The sentence that says what is wrong with ``got`` (a tuple of arrays)."""
+    wrong = [p.name for g, w, p in zip(got, want, parts) if not _close(g, w, tol)]
+    right = [p.name for g, w, p in zip(got, want, parts) if _close(g, w, tol)]
+    head = ""
+    if len(parts) > 1:
+        head = f"{', '.join(wrong)} {'is' if len(wrong) == 1 else 'are'} wrong" + (
+            f" ({', '.join(right)} {'is' if len(right) == 1 else 'are'} right)" if right else "")
+        head += ". "
+    for label, value in variants.items():
+        if value is not None and _all_close(got, value, tol):
+            return head + label
+    hints = []
+    for g, w, p in zip(got, want, parts):
+        if _close(g, w, tol):
+            continue
+        name = p.name or "the result"
+        if np.any(w) and _close(g, -w, tol):
+            hints.append(f"{name} has the opposite sign")
+        elif np.any(w) and not np.any(g):
+            hints.append(f"{name} is zero: a term is missing")
+        elif g.ndim == 2 and g.shape[0] == g.shape[1] and _close(g, w.T, tol):
+            hints.append(f"{name} is transposed")
+        else:
+            block = _block_diagnosis(g, w, p, tol) if p.blocks else None
+            err = np.abs(g - w).max()
+            hints.append((f"in {name}, {block}" if block else f"{name} is off")
+                         + f" (largest error {err:.3g})")
+    if len(parts) == 2 and parts[0].shape == parts[1].shape and _all_close(got, want[::-1], tol):
+        return head + f"the two results are swapped: return ({parts[0].name}, {parts[1].name})"
+    return head + "; ".join(hints)
+
+
+# ---------------------------------------------------------------------------------------------
+# Questions: cases, references, typical mistakes
+
+
+@dataclass
+class Question:
+    parts: tuple
+    case: Callable            # case(rng, edge) -> (description, args tuple)
+    reference: Callable       # reference(*args) -> tuple of arrays
+    variants: Callable = None  # variants(*args) -> {label: tuple of arrays}
+    tol: float = 1e-6
+    forbidden: Callable = None  # () -> list of library functions the student may not call
+    extra: Callable = None    # extra(run, rng): further checks, run(*args) calls the student
+    verify: Callable = None   # verify(got, *args) -> None or a message; replaces the reference
+
+
+QUESTIONS = {}
+
+
+def question(name, **kwargs):
+    QUESTIONS[name] = Question(**kwargs)
+
+
+def check(name, fn, seeds, mistakes=None, edge=False):
+    """Check the student's function ``fn`` for question ``name`` on the cases of ``seeds``.
+
+    ``mistakes``: {label: function with the student's signature} computing typical wrong
+    answers, from the hidden tests. ``edge``: the near-singular cases instead of random ones.
+    Raises AssertionError with a message that names the case and the likely mistake.
+    """
+    q = QUESTIONS[name]
+    budget = Budget()
+    forbidden = q.forbidden() if q.forbidden else ()
+    seeds = list(seeds)
+    for i, seed in enumerate(seeds):
+        rng = np.random.default_rng(seed)
+        desc, args = q.case(rng, edge)
+        where = f"{name}: wrong on test case {i + 1} of {len(seeds)} ({desc}, seed {seed}): "
+        if q.verify is not None:
+            got = read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
+            problem = q.verify(got, *args)
+            if problem:
+                raise AssertionError(where + (_match(got, mistakes, args, q, name) or problem))
+            continue
+        want = tuple(np.asarray(w, float) for w in q.reference(*args))
+        # Sizes that depend on the case (None in the question) come from the reference.
+        parts = tuple(Part(p.name, w.shape, p.blocks, p.allow_inf) for p, w in zip(q.parts, want))
+        got = read_answer(call(fn, name, args, budget, forbidden), parts, name)
+        if _all_close(got, want, q.tol):
+            continue
+        variants = dict(q.variants(*args)) if q.variants else {}
+        found = _match(got, mistakes, args, q, name)
+        raise AssertionError(where + (found or diagnose(got, want, parts, variants, q.tol)))
+    if q.extra is not None:
+        rng = np.random.default_rng(seeds[0] + 7919 if seeds else 7919)
+
+        def run(*args):
+            return read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
+        q.extra(run, rng)
+
+
+def _match(got, mistakes, args, q, name):
+    """The label of the first explicit wrong answer ``got`` equals, if any."""
+    for label, wrong in (mistakes or {}).items():
+        try:
+            value = wrong(*copy.deepcopy(args))
+            value = value if isinstance(value, tuple) and len(q.parts) > 1 else (value,)
+            value = tuple(np.asarray(v, float) for v in value)
+        except Exception as e:  # a broken mistake model must not hide the student's result
+            raise RuntimeError(f"the mistake model {label!r} of {name} fails: {e}") from e
+        if _all_close(got, value, q.tol):
+            return label
+    return None
+
+
+# ---------------------------------------------------------------------------------------------
+# Numerical tools: small frames, errors of frames, derivatives
+
+
+def rot(axis, angle):
+    """Rotation by ``angle`` (radians) about the unit ``axis``."""
+    return so3.exp(np.asarray(axis, float) * angle)
+
+
+def frame(R, p):
+    return se3.from_rt(R, p)
+
+
+def small_frame(alpha, eps):
+    """Taylor's small frame [Delta R(alpha), eps], with Delta R(alpha) = Rot(alpha) exactly."""
+    return se3.from_rt(so3.exp(alpha), eps)
+
+
+def small_frame_xi(xi):
+    """The small frame of a book-order error xi = (eps, alpha)."""
+    xi = np.asarray(xi, float)
+    return small_frame(xi[3:], xi[:3])
+
+
+def right_error(F, F_star):
+    """(alpha, eps) of Delta F = F^-1 F* (the error on the right, in the frame of F)."""
+    D = se3.inverse(F) @ F_star
+    return so3.log(D[:3, :3]), D[:3, 3].copy()
+
+
+def left_error(F, F_star):
+    """(alpha, eps) of Delta F = F* F^-1 (the error on the left, in the outer frame)."""
+    D = F_star @ se3.inverse(F)
+    return so3.log(D[:3, :3]), D[:3, 3].copy()
+
+
+def derivative(f, h=1e-5):
+    """d/ds f(s) at s = 0 by central differences; f returns an array or a tuple of arrays."""
+    plus, minus = f(h), f(-h)
+    if isinstance(plus, tuple):
+        return tuple((np.asarray(a) - np.asarray(b)) / (2 * h) for a, b in zip(plus, minus))
+    return (np.asarray(plus) - np.asarray(minus)) / (2 * h)
+
+
+def jacobian(f, x, h=1e-6):
+    """Jacobian of the vector function f at x (central differences), shape (len f, len x)."""
+    x = np.asarray(x, float)
+    cols = []
+    for j in range(x.size):
+        d = np.zeros_like(x)
+        d.flat[j] = h
+        cols.append((np.asarray(f(x + d)) - np.asarray(f(x - d))).ravel() / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def random_unit(rng, n=None):
+    v = rng.standard_normal((3,) if n is None else (n, 3))
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def random_pose(rng, scale=1.0):
+    return se3.random(rng, translation_scale=scale)
+
+
+def random_covariance(rng, n, scale):
+    """A random, well-conditioned n x n covariance of typical standard deviation ``scale``."""
+    A = rng.standard_normal((n, n))
+    S = A @ A.T / n + 0.3 * np.eye(n)
+    return scale ** 2 * S / np.trace(S) * n
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 1: small rotations and their linearity (Taylor, "Small rotations")
+
+
+def _skew_case(rng, edge):
+    a = np.zeros(3) if edge and rng.random() < 0.3 else rng.normal(size=3) * rng.uniform(0.1, 3)
+    return ("a = 0" if not a.any() else "random a"), (a,)
+
+
+def _skew_extra(run, rng):
+    for _ in range(3):
+        a, v = rng.normal(size=3), rng.normal(size=3)
+        (S,) = run(a)
+        if not _close(S @ v, np.cross(a, v), 1e-9):
+            raise AssertionError("skew(a) @ v must equal the cross product a x v")
+
+
+question(
+    "skew", parts=(Part("", (3, 3)),), case=_skew_case,
+    reference=lambda a: (so3.hat(a),),
+    variants=lambda a: {"this is the transpose of skew(a): it computes v x a = -(a x v)":
+                        (so3.hat(a).T,)},
+    tol=1e-12, forbidden=lambda: [so3.hat, se3.hat], extra=_skew_extra)
+
+
+def _bch_pieces(a, b, h=1e-3):
+    """First- and second-order terms of Log(Exp(s a) Exp(s b)) in s, numerically.
+
+    The odd part of c(s) gives s (a + b) + O(s^3); the even part gives s^2 c2 + O(s^4)."""
+    def c(s):
+        return so3.log(so3.exp(s * a) @ so3.exp(s * b))
+    c1 = (c(h) - c(-h)) / (2 * h)
+    c2 = (c(h) + c(-h)) / (2 * h * h)
+    return c1, c2
+
+
+def _bch_case(rng, edge):
+    if edge:
+        a = rng.normal(size=3)
+        return "parallel a and b", (a * 0.3, a * -0.7)
+    return "random a and b", (rng.normal(size=3) * 0.5, rng.normal(size=3) * 0.5)
+
+
+def _bch_reference(a, b):
+    c1, c2 = _bch_pieces(a, b)
+    return (c1 + c2,)
+
+
+def _bch_variants(a, b):
+    c1, c2 = _bch_pieces(a, b)
+    return {
+        "it is the first-order term a + b alone: the second-order term is missing":
+            (c1,),
+        "the second-order term has the wrong sign: Exp(a) Exp(b) and Exp(b) Exp(a) differ in "
+        "the sign of the commutator term (a x b versus b x a)": (c1 - c2,),
+        "the second-order term is twice too large (a factor 1/2 is missing)": (c1 + 2 * c2,),
+    }
+
+
+question("composition_second_order", parts=(Part("", (3,)),), case=_bch_case,
+         reference=_bch_reference, variants=_bch_variants, tol=1e-5)
+
+
+def _linearity_angle_case(rng, edge):
+    u = random_unit(rng)
+    if edge:
+        return "parallel axes", (u, u.copy(), 1e-3)
+    return "random axes", (u, random_unit(rng), 10 ** rng.uniform(-4, -2))
+
+
+def _linearity_angle_reference(u, v, tol):
+    _, c2 = _bch_pieces(u, v)
+    size = np.linalg.norm(c2)
+    # c2 scales with the square of the angle; for parallel axes it vanishes (exact linearity).
+    return (np.array(np.inf if size < 1e-7 else math.sqrt(tol / size)),)
+
+
+def _linearity_angle_variants(u, v, tol):
+    (theta,) = _linearity_angle_reference(u, v, tol)
+    return {"the angle is in degrees; work in radians": (np.degrees(theta),),
+            "the factor 1/2 of the second-order term is missing": (theta / math.sqrt(2),)}
+
+
+question("linearity_angle", parts=(Part("", (), allow_inf=True),), case=_linearity_angle_case,
+         reference=_linearity_angle_reference, variants=_linearity_angle_variants, tol=1e-4)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 2: error from frame composition (Taylor, "Error from frame composition")
+
+
+def _composition_case(rng, edge):
+    F1, F2 = random_pose(rng, 2.0), random_pose(rng, 2.0)
+    if edge:
+        F2[:3, :3] = np.eye(3)
+    a1, e1, a2, e2 = (rng.normal(size=3) for _ in range(4))
+    return ("R2 = I" if edge else "random frames"), (F1, F2, a1, e1, a2, e2)
+
+
+def _composed(F1, F2, a1, e1, a2, e2, side="right"):
+    if side == "right":
+        return F1 @ small_frame(a1, e1) @ F2 @ small_frame(a2, e2)
+    return small_frame(a1, e1) @ F1 @ small_frame(a2, e2) @ F2
+
+
+def _composition_reference(F1, F2, a1, e1, a2, e2):
+    F3 = F1 @ F2
+    return derivative(lambda s: right_error(F3, _composed(F1, F2, s * a1, s * e1, s * a2, s * e2)))
+
+
+def _composition_variants(F1, F2, a1, e1, a2, e2):
+    F3 = F1 @ F2
+    z = np.zeros(3)
+    alpha3, eps3 = _composition_reference(F1, F2, a1, e1, a2, e2)
+    _, eps_no_lever = _composition_reference(F1, F2, z, e1, a2, e2)
+    return {
+        "this is the error on the left, Delta F3 = F3* F3^-1; the exercise wants it on the "
+        "right, F3* = F3 Delta F3": derivative(
+            lambda s: left_error(F3, _composed(F1, F2, s * a1, s * e1, s * a2, s * e2))),
+        "you treated the errors as left errors (F* = Delta F F); here they are on the right, "
+        "F* = F Delta F": derivative(
+            lambda s: right_error(F3, _composed(F1, F2, s * a1, s * e1, s * a2, s * e2, "left"))),
+        "the rotation error alpha1 must also move the origin of F2 (the lever arm p2): the term "
+        "in alpha1 is missing from eps3": (alpha3, eps_no_lever),
+        "you composed the frames in the order F2 F1": _composition_reference(
+            F2, F1, a2, e2, a1, e1),
+    }
+
+
+def _rotation_case(rng, edge):
+    desc, (F1, F2, a1, _, a2, _) = _composition_case(rng, edge)
+    return desc, (F1[:3, :3], F2[:3, :3], a1, a2)
+
+
+def _as_frames(R1, R2, a1, a2):
+    z = np.zeros(3)
+    return frame(R1, z), frame(R2, z), a1, z, a2, z
+
+
+question("rotation_composition_error", parts=(Part("alpha3", (3,)),), case=_rotation_case,
+         reference=lambda *args: _composition_reference(*_as_frames(*args))[:1],
+         variants=lambda *args: {k: v[:1] for k, v in _composition_variants(
+             *_as_frames(*args)).items() if "lever" not in k})
+
+question("frame_composition_error", parts=(Part("alpha3", (3,)), Part("eps3", (3,))),
+         case=_composition_case, reference=_composition_reference,
+         variants=_composition_variants)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 3: inverse of a frame with errors (Taylor, "Inverse of frame transformation with
+# errors")
+
+
+def _inverse_case(rng, edge):
+    F = random_pose(rng, 2.0)
+    if edge:
+        F[:3, 3] = 0.0
+    return ("p = 0" if edge else "random frame"), (F, rng.normal(size=3), rng.normal(size=3))
+
+
+def _inverse_error(F, alpha, eps, side):
+    Fi = se3.inverse(F)
+    if side == "right":
+        return derivative(lambda s: right_error(
+            Fi, se3.inverse(F @ small_frame(s * alpha, s * eps))))
+    return derivative(lambda s: left_error(Fi, se3.inverse(small_frame(s * alpha, s * eps) @ F)))
+
+
+def _inverse_variants(F, alpha, eps, side):
+    other = "left" if side == "right" else "right"
+    return {
+        f"this is the answer for {other} errors; here F* = "
+        + ("F Delta F" if side == "right" else "Delta F F")
+        + f" and the error of F^-1 is on the {side} too": _inverse_error(F, alpha, eps, other),
+        "the error of the inverse is not the error itself: (F Delta F)^-1 = Delta F^-1 F^-1 "
+        "puts Delta F^-1 on the other side of F^-1": (alpha, eps),
+        "this is -alpha, -eps, the inverse of Delta F alone: it still has to be carried "
+        "across F^-1": (-alpha, -eps),
+    }
+
+
+for _side in ("right", "left"):
+    question(
+        "inverse_error" if _side == "right" else "inverse_error_left",
+        parts=(Part("alpha_i", (3,)), Part("eps_i", (3,))), case=_inverse_case,
+        reference=lambda F, a, e, side=_side: _inverse_error(F, a, e, side),
+        variants=lambda F, a, e, side=_side: _inverse_variants(F, a, e, side))
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 4: the three-link chain (Taylor, "Kinematic chains" and the exercise after "Error
+# propagation in chains")
+
+
+def link(L, r, theta):
+    """Taylor's F_{k-1,k} = [Rot(r, theta), 0] . [I, L x]."""
+    return frame(rot(r, theta), np.zeros(3)) @ frame(np.eye(3), L * X_AXIS)
+
+
+def _chain_case(rng, edge):
+    L = rng.uniform(0.5, 2.0, 3)
+    r = random_unit(rng, 3)
+    theta = rng.uniform(-np.pi, np.pi, 3)
+    desc = "random chain"
+    if edge:
+        theta = np.array([0.0, np.pi, 0.0]) + rng.normal(size=3) * 1e-9
+        desc = "joint angles 0, pi, 0"
+    return desc, (L, r, theta, rng.normal(size=(3, 3)), rng.normal(size=(3, 3)))
+
+
+def _chain_actual(L, r, theta, a, e, side="right"):
+    F = np.eye(4)
+    for k in range(3):
+        link, err = link(L[k], r[k], theta[k]), small_frame(a[k], e[k])
+        F = F @ (link @ err if side == "right" else err @ link)
+    return F
+
+
+def _chain_nominal(L, r, theta):
+    return _chain_actual(L, r, theta, np.zeros((3, 3)), np.zeros((3, 3)))
+
+
+def _chain_reference(L, r, theta, a, e):
+    F3 = _chain_nominal(L, r, theta)
+    return derivative(lambda s: right_error(F3, _chain_actual(L, r, theta, s * a, s * e)))
+
+
+def _chain_variants(L, r, theta, a, e):
+    F3 = _chain_nominal(L, r, theta)
+    alpha3, eps3 = _chain_reference(L, r, theta, a, e)
+    _, eps_no_lever = _chain_reference(L, r, theta, np.zeros((3, 3)), e)
+    return {
+        "theta was converted from degrees, but it is already in radians": _chain_reference(
+            L, r, np.radians(theta), a, e),
+        "this is the error on the left (in base coordinates), Delta F3 = F3* F3^-1; the "
+        "exercise wants F3* = F3 Delta F3": derivative(
+            lambda s: left_error(F3, _chain_actual(L, r, theta, s * a, s * e))),
+        "you applied the link errors on the left of each link; Taylor's model is "
+        "F*_{k-1,k} = F_{k-1,k} Delta F_{k-1,k}": derivative(
+            lambda s: right_error(F3, _chain_actual(L, r, theta, s * a, s * e, "left"))),
+        "the rotation errors a_k must also swing the links after them (lever arms): their "
+        "term is missing from Delta p_3": (alpha3, eps_no_lever),
+    }
+
+
+question("link_frame", parts=(Part("", (4, 4)),),
+         case=lambda rng, edge: ("random link", (rng.uniform(0.5, 2), random_unit(rng),
+                                                 0.0 if edge else rng.uniform(-3, 3))),
+         reference=lambda L, r, theta: (link(L, r, theta),),
+         variants=lambda L, r, theta: {
+             "the translation must be rotated too: [Rot, 0] . [I, L x] = [Rot, L Rot x]":
+                 (frame(rot(r, theta), L * X_AXIS),),
+             "theta was converted from degrees, but it is already in radians":
+                 (link(L, r, np.radians(theta)),),
+             "the rotation turns the wrong way (R^T in place of R)":
+                 (link(L, r, -theta),)},
+         tol=1e-10)
+
+question("chain_error_3link", parts=(Part("alpha3", (3,)), Part("eps3", (3,))),
+         case=_chain_case, reference=_chain_reference, variants=_chain_variants)
+
+
+def _tip_reference(L, r, theta, a, e):
+    return (derivative(lambda s: _chain_actual(L, r, theta, s * a, s * e)[:3, 3]),)
+
+
+question("tip_displacement", parts=(Part("", (3,)),), case=_chain_case,
+         reference=_tip_reference,
+         variants=lambda L, r, theta, a, e: {
+             "this is Delta p_3 in the coordinates of link 3; the tip moves by R_3 Delta p_3 "
+             "in base coordinates": _chain_reference(L, r, theta, a, e)[1:],
+             "theta was converted from degrees, but it is already in radians":
+                 _tip_reference(L, r, np.radians(theta), a, e)})
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 5: error of F_{0,n} along a chain of links (Taylor, "Error propagation in chains")
+
+
+def _links_case(rng, edge):
+    n = int(rng.integers(2, 6))
+    links = np.stack([random_pose(rng, 1.0) for _ in range(n)])
+    if edge:
+        links = np.stack([np.eye(4)] * n)
+        links[:, :3, 3] = rng.normal(size=(n, 3))
+    return (f"{n} pure translations" if edge else f"{n} random links"), (
+        links, rng.normal(size=(n, 6)))
+
+
+def _links_actual(links, xis, side="right"):
+    F = np.eye(4)
+    for link, xi in zip(links, xis):
+        F = F @ (link @ small_frame_xi(xi) if side == "right" else small_frame_xi(xi) @ link)
+    return F
+
+
+def _xi(alpha_eps):
+    alpha, eps = alpha_eps
+    return np.concatenate([eps, alpha])
+
+
+def _links_reference(links, xis):
+    F = _links_actual(links, np.zeros_like(xis))
+    return (derivative(lambda s: _xi(right_error(F, _links_actual(links, s * xis)))),)
+
+
+def _links_variants(links, xis):
+    F = _links_actual(links, np.zeros_like(xis))
+    (xi,) = _links_reference(links, xis)
+    swapped = xis[:, [3, 4, 5, 0, 1, 2]]
+    return {
+        "the result is in the order (alpha, eps); the book orders xi = (eps, alpha), "
+        "translation first": (np.concatenate([xi[3:], xi[:3]]),),
+        "the link errors were read as (alpha, eps); they are (eps, alpha), translation "
+        "first": _links_reference(links, swapped),
+        "this is the error on the left, F* F^-1 (in base coordinates); the exercise wants it "
+        "on the right": (derivative(lambda s: _xi(left_error(F, _links_actual(links, s * xis)))),),
+        "you applied the link errors on the left of each link": (derivative(
+            lambda s: _xi(right_error(F, _links_actual(links, s * xis, "left")))),),
+    }
+
+
+question("chain_error", parts=(Part("", (6,)),), case=_links_case,
+         reference=_links_reference, variants=_links_variants,
+         forbidden=lambda: [uncertainty.chain, uncertainty.jac_chain])
+
+
+def _links_matrix(links):
+    n = len(links)
+    cols = []
+    for j in range(6 * n):
+        unit = np.zeros((n, 6))
+        unit.flat[j] = 1.0
+        cols.append(_links_reference(links, unit)[0])
+    return np.stack(cols, axis=1)
+
+
+def _links_matrix_variants(links):
+    J = _links_matrix(links)
+    n = len(links)
+    blocks = np.split(J, n, axis=1)
+    F = _links_actual(links, np.zeros((n, 6)))
+    left = np.concatenate([se3.adjoint(F) @ B for B in blocks], axis=1)
+    return {"the blocks are in the reverse order of the links": (
+                np.concatenate(blocks[::-1], axis=1),),
+            "this matrix gives the error on the left (in base coordinates); the exercise "
+            "wants it on the right": (left,)}
+
+
+question("chain_error_matrix",
+         parts=(Part("", (6, None)),),  # columns fixed per case below
+         case=lambda rng, edge: (lambda d, a: (d, (a[0],)))(*_links_case(rng, edge)),
+         reference=lambda links: (_links_matrix(links),),
+         variants=_links_matrix_variants,
+         forbidden=lambda: [uncertainty.chain, uncertainty.jac_chain, uncertainty.jac_compose])
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 6: surgical navigation (Taylor, "Small errors" with F_BG, F_BE, F_EH)
+
+
+def _navigation_case(rng, edge):
+    F_BG, F_BE, F_EH = (random_pose(rng, 0.5) for _ in range(3))
+    if edge:
+        F_BE = F_BG.copy()  # tool body and patient body coincide
+    xis = [rng.normal(size=6) for _ in range(3)]
+    return ("tool body at the patient body" if edge else "random poses"), (
+        F_BG, F_BE, F_EH, *xis)
+
+
+def _navigation_verify(got, F_BG, F_BE, F_EH):
+    (F_GH,) = got
+    if not np.allclose(F_GH[3], [0, 0, 0, 1], atol=1e-9) or not so3.is_rotation(F_GH[:3, :3],
+                                                                                    1e-6):
+        return "the result is not a pose (rotation block and bottom row 0 0 0 1)"
+    if np.allclose(F_BG @ F_GH, F_BE @ F_EH, atol=1e-9):
+        return None
+    if np.allclose(F_BG @ se3.inverse(F_GH), F_BE @ F_EH, atol=1e-9):
+        return "this is F_HG, the inverse: F_GH maps tool coordinates to patient coordinates"
+    return ("F_GH is wrong: the tool tip seen from the tracker, F_BE F_EH, must equal "
+            "F_BG F_GH")
+
+
+question("tool_in_patient", parts=(Part("", (4, 4)),),
+         case=lambda rng, edge: (lambda d, a: (d, a[:3]))(*_navigation_case(rng, edge)),
+         reference=None, verify=_navigation_verify)
+
+
+def _navigation_actual(F_BG, F_BE, F_EH, xi_B, xi_G, xi_E, common="left"):
+    dB = small_frame_xi(xi_B)
+    if common == "left":
+        G, E = dB @ F_BG @ small_frame_xi(xi_G), dB @ F_BE @ small_frame_xi(xi_E)
+    else:
+        G, E = F_BG @ dB @ small_frame_xi(xi_G), F_BE @ dB @ small_frame_xi(xi_E)
+    return se3.inverse(G) @ E @ F_EH
+
+
+def _navigation_reference(F_BG, F_BE, F_EH, xi_B, xi_G, xi_E, common="left"):
+    F_GH = se3.inverse(F_BG) @ F_BE @ F_EH
+    return (derivative(lambda s: _xi(right_error(F_GH, _navigation_actual(
+        F_BG, F_BE, F_EH, s * xi_B, s * xi_G, s * xi_E, common)))),)
+
+
+def _navigation_variants(F_BG, F_BE, F_EH, xi_B, xi_G, xi_E):
+    (xi,) = _navigation_reference(F_BG, F_BE, F_EH, xi_B, xi_G, xi_E)
+    return {
+        "the result is in the order (alpha, eps); the book orders xi = (eps, alpha)":
+            (np.concatenate([xi[3:], xi[:3]]),),
+        "the common tracker error was put on the right of each body; it is on the left, "
+        "Delta F_B F_Bx, and there it cancels": _navigation_reference(
+            F_BG, F_BE, F_EH, xi_B, xi_G, xi_E, common="right"),
+    }
+
+
+def _navigation_extra(run, rng):
+    _, (F_BG, F_BE, F_EH, xi_B, xi_G, xi_E) = _navigation_case(rng, False)
+    (a,) = run(F_BG, F_BE, F_EH, xi_B, xi_G, xi_E)
+    (b,) = run(F_BG, F_BE, F_EH, 3.0 * xi_B + 1.0, xi_G, xi_E)
+    if not _close(a, b, 1e-6):
+        raise AssertionError(
+            "tool_error changes when only the common tracker error xi_B changes; a common "
+            "error Delta F_B on the left of every tracked body cancels in F_BG^-1 F_BE")
+
+
+question("tool_error", parts=(Part("", (6,)),), case=_navigation_case,
+         reference=_navigation_reference, variants=_navigation_variants,
+         extra=_navigation_extra)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 7: ultrasound calibration (Taylor, "Another example": p_Tf = F_B F_BU p_Uf)
+
+
+def _ultrasound_case(rng, edge):
+    F_B, F_BU = random_pose(rng, 1.0), random_pose(rng, 0.2)
+    p_Uf = rng.normal(size=3) * 0.1
+    if edge:
+        p_Uf = np.zeros(3)
+    return ("feature at the image origin" if edge else "random poses"), (F_B, F_BU, p_Uf)
+
+
+def _ultrasound_actual(F_B, F_BU, p_Uf, x):
+    a_BU, e_BU, a_B, e_B = np.split(x, 4)
+    return se3.act(F_B @ small_frame(a_B, e_B) @ F_BU @ small_frame(a_BU, e_BU), p_Uf)
+
+
+ULTRASOUND_BLOCKS = tuple((label, slice(0, 3), slice(3 * k, 3 * k + 3)) for k, label in
+                          enumerate(["of alpha_BU", "of Delta p_BU", "of alpha_B",
+                                     "of Delta p_B"]))
+
+question("feature_in_tracker", parts=(Part("", (3,)),), case=_ultrasound_case,
+         reference=lambda F_B, F_BU, p: (se3.act(F_B @ F_BU, p),),
+         variants=lambda F_B, F_BU, p: {
+             "the frames are composed in the wrong order (F_BU F_B)": (
+                 se3.act(F_BU @ F_B, p),),
+             "the point was mapped with the inverse of F_B F_BU": (
+                 se3.act(se3.inverse(F_B @ F_BU), p),)},
+         tol=1e-10)
+
+question("feature_error_matrix", parts=(Part("", (3, 12), blocks=ULTRASOUND_BLOCKS),),
+         case=_ultrasound_case,
+         reference=lambda F_B, F_BU, p: (jacobian(
+             lambda x: _ultrasound_actual(F_B, F_BU, p, x), np.zeros(12)),),
+         variants=lambda F_B, F_BU, p: {
+             "the errors were put on the left of the frames (Delta F F); here they are on the "
+             "right, F* = F Delta F": (jacobian(lambda x: se3.act(
+                 small_frame(x[6:9], x[9:]) @ F_B @ small_frame(x[:3], x[3:6]) @ F_BU, p),
+                 np.zeros(12)),)})
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 8: a box of point errors as linear constraints on Delta F (Taylor, "Errors &
+# sensitivity")
+
+
+def _box_case(rng, edge):
+    F = random_pose(rng, 1.0)
+    n = 3 if edge else int(rng.integers(3, 6))
+    bs = rng.normal(size=(n, 3))
+    return f"{n} points", (F, bs, rng.uniform(0.01, 0.1), rng.uniform(0.001, 0.05))
+
+
+def _point_actual(F, b, x):
+    db, dp, alpha = np.split(x, 3)
+    return se3.act(F @ small_frame(alpha, dp), b + db)
+
+
+POINT_BLOCKS = (("of Delta b", slice(0, 3), slice(0, 3)),
+                ("of Delta p", slice(0, 3), slice(3, 6)),
+                ("of alpha", slice(0, 3), slice(6, 9)))
+
+question("point_error_matrix", parts=(Part("", (3, 9), blocks=POINT_BLOCKS),),
+         case=lambda rng, edge: ("random frame", (random_pose(rng), rng.normal(size=3))),
+         reference=lambda F, b: (jacobian(lambda x: _point_actual(F, b, x), np.zeros(9)),),
+         variants=lambda F, b: {
+             "the error was put on the left of F (Delta F F); Taylor's model is "
+             "F* = F Delta F": (jacobian(lambda x: se3.act(
+                 small_frame(x[6:], x[3:6]) @ F, b + x[:3]), np.zeros(9)),)})
+
+
+def _box_rows(F, bs):
+    """Rows of [Delta v_1..Delta v_n; Delta b_1..Delta b_n] in x = [Delta p, alpha, Delta b_k]."""
+    n = len(bs)
+
+    def f(x):
+        dp, alpha, dbs = x[:3], x[3:6], x[6:].reshape(n, 3)
+        G = F @ small_frame(alpha, dp)
+        return np.concatenate([se3.act(G, bs + dbs).ravel(), dbs.ravel()])
+    return jacobian(f, np.zeros(6 + 3 * n))
+
+
+def _box_reference(F, bs, eps, beta):
+    n = len(bs)
+    lo = np.concatenate([np.full(3 * n, -eps), np.full(3 * n, -beta)])
+    return _box_rows(F, bs), lo, -lo
+
+
+question("box_constraints",
+         parts=(Part("A", (None, None)), Part("lo", (None,)), Part("hi", (None,))),
+         case=_box_case, reference=_box_reference,
+         variants=lambda F, bs, eps, beta: {
+             "eps and beta are swapped": _box_reference(F, bs, beta, eps)})
+
+
+def _max_rotation(F, bs, eps, beta):
+    A, lo, hi = _box_reference(F, bs, eps, beta)
+    best = []
+    for j in range(3):
+        c = np.zeros(A.shape[1])
+        c[3 + j] = -1.0
+        res = optimize.linprog(c, A_ub=np.vstack([A, -A]), b_ub=np.concatenate([hi, -lo]),
+                               bounds=[(None, None)] * A.shape[1], method="highs")
+        best.append(-res.fun if res.status == 0 else np.inf)
+    return (np.array(best),)
+
+
+question("max_rotation_error", parts=(Part("", (3,)),), case=_box_case,
+         reference=_max_rotation,
+         variants=lambda F, bs, eps, beta: {
+             "the bound ignores the errors Delta b of the points (beta)": _max_rotation(
+                 F, bs, eps, 0.0),
+             "the bound is in degrees; work in radians": (np.degrees(
+                 _max_rotation(F, bs, eps, beta)[0]),)},
+         tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 9: pointer (pivot) calibration as least squares (Taylor, "Calibrating a pointer")
+
+
+def _pivot_case(rng, edge):
+    n = 4 if edge else int(rng.integers(6, 20))
+    Rs = np.stack([so3.exp(rng.normal(size=3) * 0.5) for _ in range(n)])
+    b_tip, b_post = rng.normal(size=3) * 0.1, rng.normal(size=3)
+    noise = 0.0 if edge else 1e-3
+    ps = b_post - (Rs @ b_tip) + noise * rng.normal(size=(n, 3))
+    return (f"{n} exact poses" if edge else f"{n} noisy poses"), (Rs, ps)
+
+
+def _pivot_fit(Rs, ps):
+    def residuals(x):
+        return ((Rs @ x[:3]) + ps - x[3:]).ravel()
+    sol = optimize.least_squares(residuals, np.zeros(6), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    return sol.x[:3], sol.x[3:]
+
+
+question("pivot_calibration", parts=(Part("b_tip", (3,)), Part("b_post", (3,))),
+         case=_pivot_case, reference=_pivot_fit,
+         variants=lambda Rs, ps: {
+             "the sign of p_k is wrong: the system is R_k b_tip - b_post = -p_k": _pivot_fit(
+                 Rs, -ps),
+             "R_k^T was used in place of R_k": _pivot_fit(np.swapaxes(Rs, 1, 2), ps)},
+         tol=1e-7)
+
+
+def _pivot_cov_case(rng, edge):
+    desc, (Rs, ps) = _pivot_case(rng, edge)
+    return desc, (Rs, rng.uniform(1e-3, 1e-2))
+
+
+def _pivot_covariance(Rs, sigma):
+    def residuals(x):
+        return ((Rs @ x[:3]) - x[3:]).ravel()
+    J = jacobian(residuals, np.zeros(6))
+    return (sigma ** 2 * np.linalg.inv(J.T @ J),)
+
+
+question("pivot_covariance", parts=(Part("", (6, 6)),), case=_pivot_cov_case,
+         reference=_pivot_covariance,
+         variants=lambda Rs, sigma: {
+             "the noise variance sigma^2 is missing": _pivot_covariance(Rs, 1.0),
+             "sigma must be squared: the covariance scales with sigma^2": (
+                 _pivot_covariance(Rs, 1.0)[0] * sigma,),
+             "this is the information matrix, the inverse of the covariance": (
+                 np.linalg.inv(_pivot_covariance(Rs, sigma)[0]),)},
+         tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 10: parametric sensitivity of a planar arm (Taylor, "Parametric sensitivity")
+
+
+def _planar_case(rng, edge):
+    L = rng.uniform(0.3, 1.5, 3)
+    theta = np.zeros(3) if edge else rng.uniform(-np.pi, np.pi, 3)
+    return ("stretched arm, theta = 0" if edge else "random arm"), (L, theta)
+
+
+def _planar_tip(L, theta):
+    z = np.array([0.0, 0.0, 1.0])
+    links = np.stack([link(L[k], z, theta[k]) for k in range(3)])
+    return (links[0] @ links[1] @ links[2])[:3, 3]
+
+
+def _planar_sensitivity(L, theta):
+    return (jacobian(lambda q: _planar_tip(q[:3], q[3:]), np.concatenate([L, theta])),)
+
+
+PLANAR_BLOCKS = (("d p / d L", slice(0, 3), slice(0, 3)),
+                 ("d p / d theta", slice(0, 3), slice(3, 6)))
+
+question("planar_tip", parts=(Part("", (3,)),), case=_planar_case,
+         reference=lambda L, theta: (_planar_tip(L, theta),),
+         variants=lambda L, theta: {
+             "theta was converted from degrees, but it is already in radians":
+                 (_planar_tip(L, np.radians(theta)),),
+             "each link turns by its own theta_k only; the angles add up along the chain "
+             "(theta_1 + theta_2 + ...)": (sum(
+                 L[k] * np.array([np.cos(theta[k]), np.sin(theta[k]), 0.0]) for k in range(3)),)},
+         tol=1e-10)
+
+question("planar_sensitivity", parts=(Part("", (3, 6), blocks=PLANAR_BLOCKS),),
+         case=_planar_case, reference=_planar_sensitivity,
+         variants=lambda L, theta: {
+             "the columns are in the order [d p / d theta, d p / d L]; the exercise orders "
+             "[d p / d L, d p / d theta]": (np.roll(_planar_sensitivity(L, theta)[0], 3, 1),),
+             "theta was converted from degrees, but it is already in radians": (
+                 jacobian(lambda q: _planar_tip(q[:3], np.radians(q[3:])),
+                          np.concatenate([L, theta])),)},
+         tol=1e-7)
+
+
+def _planar_cov_case(rng, edge):
+    desc, (L, theta) = _planar_case(rng, edge)
+    return desc, (L, theta, rng.uniform(1e-4, 1e-3, 3), rng.uniform(1e-4, 1e-2, 3))
+
+
+def _planar_covariance(L, theta, sigma_L, sigma_theta):
+    (J,) = _planar_sensitivity(L, theta)
+    return (J @ np.diag(np.concatenate([sigma_L, sigma_theta]) ** 2) @ J.T,)
+
+
+question("tip_covariance", parts=(Part("", (3, 3)),), case=_planar_cov_case,
+         reference=_planar_covariance,
+         variants=lambda L, theta, sL, sT: {
+             "the standard deviations must be squared (variances on the diagonal)": (
+                 _planar_sensitivity(L, theta)[0] @ np.diag(np.concatenate([sL, sT]))
+                 @ _planar_sensitivity(L, theta)[0].T,),
+             "sigma_L and sigma_theta are swapped": _planar_covariance(L, theta, sT, sL)},
+         tol=1e-7)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 11: the inverse of an uncertain pose
+
+
+def _uncertain_case(rng, edge):
+    T = random_pose(rng, 2.0)
+    if edge:
+        T[:3, :3] = np.eye(3)
+    return ("pure translation" if edge else "random pose"), (T, random_covariance(rng, 6, 0.1))
+
+
+def _inverse_cov(T, S, side):
+    return (uncertainty.inverse(T, S, side=side)[1],)
+
+
+def _inverse_cov_variants(T, S, side):
+    other = "left" if side == "right" else "right"
+    return {f"this is the covariance for {other} perturbations; here they are on the {side}":
+                _inverse_cov(T, S, other),
+            "the covariance of the inverse is not the covariance itself: the perturbation is "
+            "carried across T^-1": (S,)}
+
+
+for _side in ("right", "left"):
+    question("inverse_covariance" if _side == "right" else "inverse_covariance_left",
+             parts=(Part("", (6, 6)),), case=_uncertain_case,
+             reference=lambda T, S, side=_side: _inverse_cov(T, S, side),
+             variants=lambda T, S, side=_side: _inverse_cov_variants(T, S, side),
+             forbidden=lambda: [uncertainty.inverse, uncertainty.jac_inverse],
+             tol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 12: covariance along a chain, against Monte Carlo
+
+
+def _pair_case(rng, edge):
+    T1, T2 = random_pose(rng, 1.0), random_pose(rng, 1.0)
+    if edge:
+        T2 = np.eye(4)
+    return ("T2 = I" if edge else "random poses"), (
+        T1, random_covariance(rng, 6, 0.05), T2, random_covariance(rng, 6, 0.05))
+
+
+def _compose_cov(T1, S1, T2, S2, side="right"):
+    return (uncertainty.compose(T1, S1, T2, S2, side=side)[1],)
+
+
+def UNCERTAINTY_FORBIDDEN():
+    return [uncertainty.compose, uncertainty.chain, uncertainty.jac_compose, uncertainty.jac_chain]
+
+question("compose_covariance", parts=(Part("", (6, 6)),), case=_pair_case,
+         reference=_compose_cov,
+         variants=lambda T1, S1, T2, S2: {
+             "this is the covariance for left perturbations; here they are on the right":
+                 _compose_cov(T1, S1, T2, S2, "left"),
+             "S1 must be carried across T2 (with the adjoint of T2^-1) before it adds to S2":
+                 (S1 + S2,),
+             "the adjoint is the wrong one: S1 is carried by Ad(T2^-1), not Ad(T2)": (
+                 se3.adjoint(T2) @ S1 @ se3.adjoint(T2).T + S2,)},
+         forbidden=UNCERTAINTY_FORBIDDEN, tol=1e-9)
+
+
+def _chain_cov_case(rng, edge):
+    n = int(rng.integers(2, 6))
+    Ts = np.stack([random_pose(rng, 1.0) for _ in range(n)])
+    Ss = np.stack([random_covariance(rng, 6, 0.05) for _ in range(n)])
+    if edge:
+        Ss[1:] = 0.0  # only the first link is uncertain
+    return (f"{n} links, only the first uncertain" if edge else f"{n} random links"), (Ts, Ss)
+
+
+def _chain_cov(Ts, Ss, side="right"):
+    return (uncertainty.chain(list(Ts), list(Ss), side=side)[1],)
+
+
+question("chain_covariance", parts=(Part("", (6, 6)),), case=_chain_cov_case,
+         reference=_chain_cov,
+         variants=lambda Ts, Ss: {
+             "this is the covariance for left perturbations; here they are on the right":
+                 _chain_cov(Ts, Ss, "left"),
+             "the covariances were added without carrying them to the end of the chain":
+                 (Ss.sum(axis=0),),
+             "the links were composed in the reverse order": _chain_cov(Ts[::-1], Ss[::-1])},
+         forbidden=UNCERTAINTY_FORBIDDEN, tol=1e-9)
+
+
+MC_SAMPLES = 20000
+
+
+def _mc_case(rng, edge):
+    desc, (Ts, Ss) = _chain_cov_case(rng, edge)
+    return desc, (Ts, Ss * 0.1, MC_SAMPLES, int(rng.integers(2 ** 31)))
+
+
+def _mc_verify(got, Ts, Ss, n, seed):
+    (S_mc,) = got
+    (S_lin,) = _chain_cov(Ts, Ss)
+    (S_left,) = _chain_cov(Ts, Ss, "left")
+    # Standard error of a sample covariance entry: sqrt((S_ii S_jj + S_ij^2) / n).
+    d = np.sqrt(np.diag(S_lin))
+    se = np.sqrt((np.outer(d, d) ** 2 + S_lin ** 2) / n)
+    z = np.abs(S_mc - S_lin) / (se + 1e-12 * d.max() ** 2)
+    if np.all(z < 6.0):
+        return None
+    d_left = np.sqrt(np.diag(S_left))
+    z_left = np.abs(S_mc - S_left) / (np.sqrt((np.outer(d_left, d_left) ** 2 + S_left ** 2) / n)
+                                      + 1e-12)
+    if np.all(z_left < 6.0):
+        return ("these are the statistics of left errors Log(T* T^-1); the exercise measures "
+                "right errors Log(T^-1 T*)")
+    if np.allclose(S_mc, 0.0):
+        return "the Monte Carlo covariance is zero: are the samples perturbed at all?"
+    if np.allclose(S_mc, Ss.sum(axis=0), rtol=0.2):
+        return ("this looks like the sum of the link covariances: the perturbations must be "
+                "composed through the chain, T_1 Exp(xi_1) T_2 Exp(xi_2) ...")
+    worst = np.unravel_index(np.argmax(z), z.shape)
+    return (f"the Monte Carlo covariance is {z.max():.0f} standard errors away from the "
+            f"first-order covariance at entry {tuple(int(i) for i in worst)}; with these small "
+            "covariances the two must agree")
+
+
+def _mc_extra(run, rng):
+    _, (Ts, Ss, n, seed) = _mc_case(rng, False)
+    (a,) = run(Ts, Ss, 2000, seed)
+    (b,) = run(Ts, Ss, 2000, seed)
+    (c,) = run(Ts, Ss, 2000, seed + 1)
+    if not np.array_equal(a, b):
+        raise AssertionError("monte_carlo_covariance must draw its samples from "
+                             "np.random.default_rng(seed), so that a seed repeats its result")
+    if np.array_equal(a, c):
+        raise AssertionError("monte_carlo_covariance gives the same result for different seeds:"
+                             " draw the samples from np.random.default_rng(seed)")
+
+
+question("monte_carlo_covariance", parts=(Part("", (6, 6)),), case=_mc_case, reference=None,
+         verify=_mc_verify, extra=_mc_extra,
+         forbidden=lambda: UNCERTAINTY_FORBIDDEN() + [uncertainty.sample,
+                                                      uncertainty.covariance])
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 13: where first order breaks down (a point seen through an uncertain pose)
+
+
+def _point_case(rng, edge):
+    T = random_pose(rng, 1.0)
+    b = np.zeros(3) if edge else rng.normal(size=3)
+    return ("point at the origin of the frame" if edge else "random pose and point"), (
+        T, random_covariance(rng, 6, 0.1), b)
+
+
+def _point_cov(T, S, b, side="right"):
+    return (uncertainty.act(T, S, b, side=side)[1],)
+
+
+question("point_covariance", parts=(Part("", (3, 3)),), case=_point_case, reference=_point_cov,
+         variants=lambda T, S, b: {
+             "this is the covariance for a left perturbation, Exp(xi) T; here it is on the "
+             "right, T Exp(xi)": _point_cov(T, S, b, "left"),
+             "the rotation part is missing: only the translation errors move the point here":
+                 _point_cov(T, np.pad(S[:3, :3], ((0, 3), (0, 3))), b)},
+         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-9)
+
+
+def _point_mean(T, S, b, h=1e-4):
+    """T b + 1/2 sum_k lambda_k D^2_{u_k} f, f(xi) = T Exp(xi) b, S = sum_k lambda_k u_k u_k^T."""
+    def f(xi):
+        return se3.act(T @ se3.exp(xi), b)
+    lam, U = np.linalg.eigh(S)
+    shift = sum(l * (f(h * u) - 2 * f(0 * u) + f(-h * u)) / h ** 2 for l, u in zip(lam, U.T))
+    return (f(np.zeros(6)) + 0.5 * shift,)
+
+
+question("point_mean", parts=(Part("", (3,)),), case=_point_case, reference=_point_mean,
+         variants=lambda T, S, b: {
+             "this is the first-order mean T b: the second-order term is missing": (
+                 se3.act(T, b),),
+             "the second-order term has the wrong sign: a rotated point is pulled towards the "
+             "axis, not pushed out": (2 * se3.act(T, b) - _point_mean(T, S, b)[0],)},
+         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-6)
+
+
+def _shift_ratio(T, S, b):
+    (m,) = _point_mean(T, S, b)
+    (C,) = _point_cov(T, S, b)
+    return (np.array(np.linalg.norm(m - se3.act(T, b)) / math.sqrt(np.linalg.eigvalsh(C)[-1])),)
+
+
+def _shift_and_sigma(T, S, b):
+    (m,) = _point_mean(T, S, b)
+    (C,) = _point_cov(T, S, b)
+    return np.linalg.norm(m - se3.act(T, b)), np.linalg.eigvalsh(C)[-1]
+
+
+question("mean_shift_in_sigmas", parts=(Part("", ()),), case=_point_case,
+         reference=lambda T, S, b: (lambda d, v: (np.array(d / math.sqrt(v)),))(
+             *_shift_and_sigma(T, S, b)),
+         variants=lambda T, S, b: {
+             "the shift must be divided by the standard deviation, the square root of the "
+             "largest eigenvalue, not by the eigenvalue itself": (lambda d, v: (
+                 np.array(d / v),))(*_shift_and_sigma(T, S, b))},
+         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-5)
