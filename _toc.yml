@@ -17,6 +17,11 @@ parts:
   - caption: III Uncertainty
     chapters:
       - file: book/part3/index
+        sections:
+          - file: book/part3/small-transformations
+          - file: book/part3/kinematic-chains
+          - file: book/part3/gaussian-lie-groups
+          - file: book/part3/confidence-regions
   - caption: IV Calculus on Lie groups
     chapters:
       - file: book/part4/index

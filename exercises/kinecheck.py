@@ -672,8 +672,8 @@ def _chain_case(rng, edge):
 def _chain_actual(L, r, theta, a, e, side="right"):
     F = np.eye(4)
     for k in range(3):
-        link, err = link(L[k], r[k], theta[k]), small_frame(a[k], e[k])
-        F = F @ (link @ err if side == "right" else err @ link)
+        F_link, err = link(L[k], r[k], theta[k]), small_frame(a[k], e[k])
+        F = F @ (F_link @ err if side == "right" else err @ F_link)
     return F
 
 
@@ -750,8 +750,8 @@ def _links_case(rng, edge):
 
 def _links_actual(links, xis, side="right"):
     F = np.eye(4)
-    for link, xi in zip(links, xis):
-        F = F @ (link @ small_frame_xi(xi) if side == "right" else small_frame_xi(xi) @ link)
+    for F_link, xi in zip(links, xis):
+        F = F @ (F_link @ small_frame_xi(xi) if side == "right" else small_frame_xi(xi) @ F_link)
     return F
 
 

@@ -27,6 +27,8 @@ def build(execute=None, output=None, root=ROOT):
         # What `jupyter-book build` sets itself before calling the same entry point.
         "external_toc_path": str(root / "_toc.yml"),
         "latex_individualpages": False,
+        # Beside the output, so two builds into two folders never share a cache.
+        "nb_execution_cache_path": str(output.parent / ".jupyter_cache"),
     }
     return build_sphinx(
         str(root), str(output), noconfig=True, path_config=str(root / "_config.yml"),
@@ -35,4 +37,4 @@ def build(execute=None, output=None, root=ROOT):
 
 
 if __name__ == "__main__":
-    sys.exit(build())
+    sys.exit(build(output=os.environ.get("BOOK_OUT")))

@@ -157,30 +157,56 @@ def _write_page(student_nb, page, name):
         cell.pop("outputs", None) if cell.cell_type != "code" else cell.update(outputs=[])
         if cell.cell_type == "code":
             cell.execution_count = None
-    nb.cells.insert(1, nbformat.v4.new_markdown_cell(PAGE_NOTE.format(name=name)))
+    # The title and introduction first, then the note and otter's set-up cell.
+    first_md = next(i for i, c in enumerate(nb.cells) if c.cell_type == "markdown")
+    init = [c for c in nb.cells[:first_md] if c.cell_type == "code"]
+    rest = nb.cells[first_md + 1:]
+    nb.cells = ([nb.cells[first_md], nbformat.v4.new_markdown_cell(PAGE_NOTE.format(name=name))]
+                + init + rest)
     text = jupytext.writes(nb, fmt="md:myst")
+    # The jupytext header the book's other pages have, without version stamps.
+    text = re.sub(r"\n    (format_version|jupytext_version): [^\n]*", "", text, count=2)
     page.write_text(text)
 
 
 SOLUTION_BLOCK = re.compile(r"# BEGIN SOLUTION[^\n]*\n(.*?)# END SOLUTION", re.S)
 
 
-def secret_lines(master):
-    """The lines of a master that must never reach a student: solutions and hidden tests."""
+def _split_master(master):
+    """(secret lines, public lines) of a master: solutions and hidden tests against the rest."""
     nb = _master_notebook(master)
-    lines = set()
+    secret, public = set(), set()
     for cell in nb.cells:
-        if cell.cell_type != "code":
-            continue
         src = cell.source
-        for block in SOLUTION_BLOCK.findall(src):
-            lines.update(block.splitlines())
-        if re.match(r'\s*"""\s*# BEGIN TEST CONFIG', src) and re.search(
+        if cell.cell_type != "code":
+            public.update(src.splitlines())
+        elif re.match(r'\s*"""\s*# BEGIN TEST CONFIG', src) and re.search(
                 r"^\s*hidden:\s*true", src, re.M):
-            body = src.split("# END TEST CONFIG", 1)[1]
-            lines.update(body.splitlines())
-    # Short or generic lines (a `return x`, a closing bracket) prove nothing; distinctive ones do.
-    return {ln.strip() for ln in lines if len(ln.strip()) >= 16 and not ln.strip().startswith("#")}
+            secret.update(src.split("# END TEST CONFIG", 1)[1].splitlines())
+        else:
+            secret.update(ln for block in SOLUTION_BLOCK.findall(src) for ln in block.splitlines())
+            public.update(SOLUTION_BLOCK.sub("", src).splitlines())
+    return secret, public
+
+
+def secret_lines():
+    """{line: master} of the lines that must never reach a student.
+
+    A line of a solution or of a hidden test is secret unless it also appears in the public part
+    of some master or in a support file (an import, a loop header): the student files are made of
+    those public parts only, so a secret line found in one is a leak.
+    """
+    secret, public = {}, set()
+    for master in masters():
+        s, p = _split_master(master)
+        public |= {ln.strip() for ln in p}
+        for ln in s:
+            secret.setdefault(ln.strip(), master.stem)
+    for f in SUPPORT:
+        public |= {ln.strip() for ln in (MASTERS / f).read_text().splitlines()}
+    # Very short lines (`return x`, a bracket) prove nothing either way.
+    return {ln: m for ln, m in secret.items()
+            if len(ln) >= 12 and not ln.startswith("#") and ln not in public}
 
 
 def student_files(out, pages=None):
@@ -192,27 +218,21 @@ def student_files(out, pages=None):
 
 def find_leaks(out, pages=None):
     """``file: line`` for every secret line of any master found in a student file."""
-    secrets = {}
-    for master in masters():
-        for line in secret_lines(master):
-            secrets.setdefault(line, master.stem)
+    secrets = secret_lines()
     leaks = []
-    markers = ("# BEGIN SOLUTION", "# END SOLUTION", "hidden: true", "BEGIN TEST CONFIG")
+    markers = ("# BEGIN SOLUTION", "# END SOLUTION", "BEGIN TEST CONFIG", "hidden: true")
     for path in student_files(out, pages):
         text = path.read_text(errors="replace")
-        # Notebooks keep their public tests as JSON strings: compare decoded text too.
         texts = [text]
         if path.suffix == ".ipynb":
-            texts.append(json.dumps(json.loads(text), ensure_ascii=False).replace("\\n", "\n")
-                         .replace('\\"', '"'))
+            # Notebooks hold their cells and public tests as JSON strings: read them decoded.
+            nb = json.loads(text)
+            texts += ["".join(c["source"]) if isinstance(c["source"], list) else c["source"]
+                      for c in nb.get("cells", [])]
+            texts += list(nb.get("metadata", {}).get("otter", {}).get("tests", {}).values())
         found = {ln.strip() for t in texts for ln in t.splitlines()}
-        found |= {piece.strip() for t in texts for ln in t.splitlines() for piece in ln.split('"')}
-        for line in secrets:
-            if line in found:
-                leaks.append(f"{path}: {line}  (from {secrets[line]})")
-        for marker in markers:
-            if any(marker in t for t in texts):
-                leaks.append(f"{path}: contains the marker {marker!r}")
+        leaks += [f"{path}: {ln}  (from {secrets[ln]})" for ln in sorted(found & set(secrets))]
+        leaks += [f"{path}: contains the marker {m!r}" for m in markers if any(m in t for t in texts)]
     return leaks
 
 

@@ -55,7 +55,10 @@ class Unit(Constraint):
 
     def presubs(self, expr):
         sq = sp.Add(*[s**2 for s in self.vector])
-        return expr.subs(sq, 1)
+        # |c v| = sqrt(c^2 v.v) appears with the factor inside the root: pull it out first.
+        roots = {p: sp.factor_terms(p.base).subs(sq, 1) ** p.exp for p in expr.atoms(sp.Pow)
+                 if p.exp.is_Rational and not p.exp.is_Integer and p.base.has(*self.vector)}
+        return expr.xreplace(roots).subs(sq, 1)
 
     def relations(self):
         *rest, last = self.vector

@@ -159,6 +159,13 @@ def _link(p0, p1):
     return se3.from_rt(R, 0.5 * (p0 + p1)), length
 
 
+def _link_in_frame(T):
+    """The vector from each frame's origin to the next one's, in the first frame's axes:
+    ``R_i^T (t_{i+1} - t_i)``. (..., n, 4, 4) -> (..., n - 1, 3)."""
+    R, t = T[..., :-1, :3, :3], T[..., :3, 3]
+    return np.einsum("...ji,...j->...i", R, t[..., 1:, :] - t[..., :-1, :])
+
+
 def _scaled_y(T, length):
     S = np.array(T, dtype=np.float64, copy=True)
     S[..., :3, 1] *= np.asarray(length)[..., None]
@@ -267,16 +274,18 @@ class Scene:
         return self
 
     def chain(self, name, T, scale=0.15, link_radius=0.015, link_color=LINK_COLOR):
-        """A kinematic chain: frames ``name/frame{i}`` at ``T[i]`` (n, 4, 4), and links
-        ``name/link{i}`` (cylinders) between consecutive origins."""
-        links = geo.chain_segments(T)
-        for i, pose in enumerate(_check.pose(T, "T")):
+        """A kinematic chain: frames ``name/frame{i}`` at ``T[i]`` (n, 4, 4) and links
+        (cylinders) between consecutive origins; link i is ``name/frame{i}/link``, attached to
+        frame i, so that it moves with it."""
+        geo.chain_segments(T)   # the shape check: at least two frames
+        T = _check.pose(T, "T")
+        for i, pose in enumerate(T):
             self.frame(f"{name}/frame{i}", pose, scale)
         mat = g.MeshLambertMaterial(color=hex_to_int(link_color))
-        for i, (p0, p1) in enumerate(links):
-            pose, length = _link(p0, p1)
-            self.vis[f"{name}/link{i}"].set_object(g.Cylinder(1.0, link_radius), mat)
-            self.vis[f"{name}/link{i}"].set_transform(_scaled_y(pose, length))
+        pose, length = _link(np.zeros(3), _link_in_frame(T))
+        for i in range(len(T) - 1):
+            self.vis[f"{name}/frame{i}/link"].set_object(g.Cylinder(1.0, link_radius), mat)
+            self.vis[f"{name}/frame{i}/link"].set_transform(_scaled_y(pose[i], length[i]))
         return self
 
     def points(self, name, p, color=SAMPLE_COLOR, size=0.012):
@@ -352,21 +361,28 @@ class Scene:
 
     def animate_chain(self, name, T, scale=0.15, link_radius=0.015, link_color=LINK_COLOR):
         """A chain moving through configurations ``T`` (n_frames, n_links, 4, 4), e.g. the
-        forward kinematics of a joint sweeping its range; frames and links follow."""
+        forward kinematics of a joint sweeping its range; frames and links follow.
+
+        Only what moves gets keyframes: a frame whose pose is constant has none, and a link that
+        is rigid in its frame (a revolute or fixed joint at the far end) just rides along.
+        """
         T = _check.pose(T, "T")
         if T.ndim != 4:
             raise ValueError(f"T must have shape (n_frames, n_links, 4, 4), got {T.shape}")
         self._keyframes(len(T))
         self.chain(name, T[0], scale, link_radius, link_color)
-        t = T[..., :3, 3]
-        links, lengths = _link(t[:, :-1], t[:, 1:])
+        d = _link_in_frame(T)                                   # (n_frames, n_links - 1, 3)
+        links, lengths = _link(np.zeros(3), d)
+        tol = 1e-9 * max(1.0, float(np.abs(T[..., :3, 3]).max()))
+        moving = [k for k in range(T.shape[1]) if np.ptp(T[:, k], axis=0).max() > tol]
+        stretching = [k for k in range(d.shape[1]) if np.ptp(d[:, k], axis=0).max() > tol]
         for i in range(len(T)):
             with self._animation.at_frame(self.vis, i) as f:
-                for k, pose in enumerate(T[i]):
-                    f[f"{name}/frame{k}"].set_transform(pose)
-                for k in range(links.shape[1]):
-                    f[f"{name}/link{k}"].set_transform(links[i, k])
-                    f[f"{name}/link{k}"].set_property(
+                for k in moving:
+                    f[f"{name}/frame{k}"].set_transform(T[i, k])
+                for k in stretching:
+                    f[f"{name}/frame{k}/link"].set_transform(links[i, k])
+                    f[f"{name}/frame{k}/link"].set_property(
                         "scale", "vector3", [1.0, float(lengths[i, k]), 1.0])
         return self
 
