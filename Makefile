@@ -51,5 +51,15 @@ lab: venv
 bench: venv
 	$(PY) -m benchmarks.run
 
+# The student release (_build/exercises) from the masters in exercises/, and the book's pages of
+# the exercises; `make grade SUBMISSIONS=folder` grades a folder of submitted notebooks.
+GRADES ?= _build/grades
+exercises: venv
+	$(PY) -m tools.exercises release
+
+grade: exercises
+	$(if $(SUBMISSIONS),,$(error give the folder of submissions: make grade SUBMISSIONS=folder))
+	$(PY) -m tools.exercises grade $(SUBMISSIONS) --out $(GRADES)
+
 clean:
 	rm -rf _build .cache $(MATHJAX) $(MESHCAT)

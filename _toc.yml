@@ -22,6 +22,9 @@ parts:
           - file: book/part3/kinematic-chains
           - file: book/part3/gaussian-lie-groups
           - file: book/part3/confidence-regions
+      - file: book/exercises/index
+        sections:
+          - glob: book/exercises/ex*
   - caption: IV Calculus on Lie groups
     chapters:
       - file: book/part4/index

@@ -116,6 +116,9 @@ def _forbidding(fn, forbidden):
             where[name] = value
 
 
+_TIMED_OUT = {}  # question name -> limit, for functions that ran out of time in this process
+
+
 class Budget:
     """The time a question's function may use, over all its calls in one test case."""
 
@@ -141,6 +144,9 @@ def call(fn, name, args, budget, forbidden=()):
         raise AssertionError(f"`{name}` must be a function, but it is a {type(fn).__name__}")
     if budget.left() <= 0:
         raise AssertionError(f"{name} used up its time limit of {budget.seconds:g} s")
+    if name in _TIMED_OUT:
+        raise AssertionError(f"{name} did not finish within its time limit in an earlier test "
+                             f"({_TIMED_OUT[name]:g} s); it is not run again")
     args = copy.deepcopy(args)  # a function that modifies its inputs must not spoil the check
     out = _Capped(OUTPUT_LIMIT)
     start = time.monotonic()
@@ -149,6 +155,7 @@ def call(fn, name, args, budget, forbidden=()):
             with _forbidding(fn, forbidden), _time_limit(budget.left()):
                 result = fn(*args)
     except _OutOfTime:
+        _TIMED_OUT[name] = budget.seconds
         raise AssertionError(
             f"{name} did not finish within the time limit of {budget.seconds:g} s for this "
             "test (an endless loop, or a loop over far too many samples?)") from None
@@ -260,7 +267,8 @@ def _close(a, b, tol):
 
 
 def _all_close(got, want, tol):
-    return all(_close(g, w, tol) for g, w in zip(got, want))
+    """Every part close; a part given as None (a mistake that predicts only some) is skipped."""
+    return all(w is None or _close(g, w, tol) for g, w in zip(got, want))
 
 
 def _block_diagnosis(g, w, part, tol):
@@ -287,10 +295,11 @@ def diagnose(got, want, parts, variants, tol):
     if len(parts) > 1:
         head = f"{', '.join(wrong)} {'is' if len(wrong) == 1 else 'are'} wrong" + (
             f" ({', '.join(right)} {'is' if len(right) == 1 else 'are'} right)" if right else "")
-        head += ". "
+        head += ": "
     for label, value in variants.items():
-        if value is not None and _all_close(got, value, tol):
-            return head + label
+        if value is not None and any(v is not None for v in value) and _all_close(
+                got, value, tol):
+            return head + _sentence(label)
     hints = []
     for g, w, p in zip(got, want, parts):
         if _close(g, w, tol):
@@ -308,8 +317,13 @@ def diagnose(got, want, parts, variants, tol):
             hints.append((f"in {name}, {block}" if block else f"{name} is off")
                          + f" (largest error {err:.3g})")
     if len(parts) == 2 and parts[0].shape == parts[1].shape and _all_close(got, want[::-1], tol):
-        return head + f"the two results are swapped: return ({parts[0].name}, {parts[1].name})"
-    return head + "; ".join(hints)
+        return head + f"The two results are swapped: return ({parts[0].name}, {parts[1].name})"
+    return head + _sentence("; ".join(hints))
+
+
+def _sentence(text):
+    # Messages continue after a colon, where a name like eps3 must keep its case.
+    return text
 
 
 # ---------------------------------------------------------------------------------------------
@@ -325,6 +339,7 @@ class Question:
     tol: float = 1e-6
     forbidden: Callable = None  # () -> list of library functions the student may not call
     extra: Callable = None    # extra(run, rng): further checks, run(*args) calls the student
+    extra_first: bool = False  # run the extra checks before the cases
     verify: Callable = None   # verify(got, *args) -> None or a message; replaces the reference
 
 
@@ -346,15 +361,26 @@ def check(name, fn, seeds, mistakes=None, edge=False):
     budget = Budget()
     forbidden = q.forbidden() if q.forbidden else ()
     seeds = list(seeds)
+
+    def run(*args):
+        return read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
+
+    def extra():
+        if q.extra is not None:
+            q.extra(run, np.random.default_rng(seeds[0] + 7919 if seeds else 7919))
+
+    if q.extra_first:
+        extra()
     for i, seed in enumerate(seeds):
         rng = np.random.default_rng(seed)
         desc, args = q.case(rng, edge)
         where = f"{name}: wrong on test case {i + 1} of {len(seeds)} ({desc}, seed {seed}): "
         if q.verify is not None:
-            got = read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
+            got = run(*args)
             problem = q.verify(got, *args)
             if problem:
-                raise AssertionError(where + (_match(got, mistakes, args, q, name) or problem))
+                found = _match(got, mistakes, args, q, name)
+                raise AssertionError(where + _sentence(found or problem))
             continue
         want = tuple(np.asarray(w, float) for w in q.reference(*args))
         # Sizes that depend on the case (None in the question) come from the reference.
@@ -364,13 +390,10 @@ def check(name, fn, seeds, mistakes=None, edge=False):
             continue
         variants = dict(q.variants(*args)) if q.variants else {}
         found = _match(got, mistakes, args, q, name)
-        raise AssertionError(where + (found or diagnose(got, want, parts, variants, q.tol)))
-    if q.extra is not None:
-        rng = np.random.default_rng(seeds[0] + 7919 if seeds else 7919)
-
-        def run(*args):
-            return read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
-        q.extra(run, rng)
+        raise AssertionError(where + (_sentence(found) if found else
+                                      diagnose(got, want, parts, variants, q.tol)))
+    if not q.extra_first:
+        extra()
 
 
 def _match(got, mistakes, args, q, name):
@@ -456,6 +479,10 @@ def random_covariance(rng, n, scale):
     A = rng.standard_normal((n, n))
     S = A @ A.T / n + 0.3 * np.eye(n)
     return scale ** 2 * S / np.trace(S) * n
+
+
+EXACT = ("this is the exact error, not its first-order formula: the exercise asks for the "
+         "terms linear in the errors (the tests use errors that are not small)")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -574,6 +601,7 @@ def _composition_variants(F1, F2, a1, e1, a2, e2):
     alpha3, eps3 = _composition_reference(F1, F2, a1, e1, a2, e2)
     _, eps_no_lever = _composition_reference(F1, F2, z, e1, a2, e2)
     return {
+        EXACT: right_error(F3, _composed(F1, F2, a1, e1, a2, e2)),
         "this is the error on the left, Delta F3 = F3* F3^-1; the exercise wants it on the "
         "right, F3* = F3 Delta F3": derivative(
             lambda s: left_error(F3, _composed(F1, F2, s * a1, s * e1, s * a2, s * e2))),
@@ -582,9 +610,19 @@ def _composition_variants(F1, F2, a1, e1, a2, e2):
             lambda s: right_error(F3, _composed(F1, F2, s * a1, s * e1, s * a2, s * e2, "left"))),
         "the rotation error alpha1 must also move the origin of F2 (the lever arm p2): the term "
         "in alpha1 is missing from eps3": (alpha3, eps_no_lever),
+        "the lever-arm term (alpha1 x p2, carried by R2^T) has the wrong sign": (
+            alpha3, 2 * eps_no_lever - eps3),
         "you composed the frames in the order F2 F1": _composition_reference(
             F2, F1, a2, e2, a1, e1),
+        "alpha1 is carried across F2 with R2 where R2^T = R2^-1 belongs": (
+            _composition_reference(F1, _transposed(F2), a1, e1, a2, e2)[0], None),
     }
+
+
+def _transposed(F):
+    G = F.copy()
+    G[:3, :3] = F[:3, :3].T
+    return G
 
 
 def _rotation_case(rng, edge):
@@ -597,10 +635,17 @@ def _as_frames(R1, R2, a1, a2):
     return frame(R1, z), frame(R2, z), a1, z, a2, z
 
 
+def _rotation_variants(R1, R2, a1, a2):
+    found = {k: v[:1] for k, v in _composition_variants(*_as_frames(R1, R2, a1, a2)).items()
+             if "lever" not in k}
+    found["alpha1 is carried across F2 with R2 where R2^T = R2^-1 belongs"] = (
+        _composition_reference(*_as_frames(R1, R2.T, a1, a2))[:1])
+    return found
+
+
 question("rotation_composition_error", parts=(Part("alpha3", (3,)),), case=_rotation_case,
          reference=lambda *args: _composition_reference(*_as_frames(*args))[:1],
-         variants=lambda *args: {k: v[:1] for k, v in _composition_variants(
-             *_as_frames(*args)).items() if "lever" not in k})
+         variants=_rotation_variants)
 
 question("frame_composition_error", parts=(Part("alpha3", (3,)), Part("eps3", (3,))),
          case=_composition_case, reference=_composition_reference,
@@ -629,7 +674,13 @@ def _inverse_error(F, alpha, eps, side):
 
 def _inverse_variants(F, alpha, eps, side):
     other = "left" if side == "right" else "right"
+    Fi = se3.inverse(F)
+    alpha_i, eps_i = _inverse_error(F, alpha, eps, side)
+    _, eps_no_lever = _inverse_error(F, 0 * alpha, eps, side)
+    exact = (right_error(Fi, se3.inverse(F @ small_frame(alpha, eps))) if side == "right" else
+             left_error(Fi, se3.inverse(small_frame(alpha, eps) @ F)))
     return {
+        EXACT: exact,
         f"this is the answer for {other} errors; here F* = "
         + ("F Delta F" if side == "right" else "Delta F F")
         + f" and the error of F^-1 is on the {side} too": _inverse_error(F, alpha, eps, other),
@@ -637,6 +688,10 @@ def _inverse_variants(F, alpha, eps, side):
         "puts Delta F^-1 on the other side of F^-1": (alpha, eps),
         "this is -alpha, -eps, the inverse of Delta F alone: it still has to be carried "
         "across F^-1": (-alpha, -eps),
+        "the term of alpha in eps_i (the rotation error swinging the origin) is missing": (
+            alpha_i, eps_no_lever),
+        "the term of alpha in eps_i (the rotation error swinging the origin) has the wrong sign":
+            (alpha_i, 2 * eps_no_lever - eps_i),
     }
 
 
@@ -691,6 +746,7 @@ def _chain_variants(L, r, theta, a, e):
     alpha3, eps3 = _chain_reference(L, r, theta, a, e)
     _, eps_no_lever = _chain_reference(L, r, theta, np.zeros((3, 3)), e)
     return {
+        EXACT: right_error(F3, _chain_actual(L, r, theta, a, e)),
         "theta was converted from degrees, but it is already in radians": _chain_reference(
             L, r, np.radians(theta), a, e),
         "this is the error on the left (in base coordinates), Delta F3 = F3* F3^-1; the "
@@ -701,6 +757,11 @@ def _chain_variants(L, r, theta, a, e):
             lambda s: right_error(F3, _chain_actual(L, r, theta, s * a, s * e, "left"))),
         "the rotation errors a_k must also swing the links after them (lever arms): their "
         "term is missing from Delta p_3": (alpha3, eps_no_lever),
+        "the lever-arm terms (alpha x p of each link) have the wrong sign": (
+            alpha3, 2 * eps_no_lever - eps3),
+        "alpha3: the accumulated rotation error is carried across each link with R_{k-1,k} "
+        "where R_{k-1,k}^T = R_{k-1,k}^-1 belongs": (
+            _chain_reference(L, r, -theta, a, e)[0], None),
     }
 
 
@@ -770,6 +831,7 @@ def _links_variants(links, xis):
     (xi,) = _links_reference(links, xis)
     swapped = xis[:, [3, 4, 5, 0, 1, 2]]
     return {
+        EXACT: (_xi(right_error(F, _links_actual(links, xis))),),
         "the result is in the order (alpha, eps); the book orders xi = (eps, alpha), "
         "translation first": (np.concatenate([xi[3:], xi[:3]]),),
         "the link errors were read as (alpha, eps); they are (eps, alpha), translation "
@@ -778,6 +840,9 @@ def _links_variants(links, xis):
         "on the right": (derivative(lambda s: _xi(left_error(F, _links_actual(links, s * xis)))),),
         "you applied the link errors on the left of each link": (derivative(
             lambda s: _xi(right_error(F, _links_actual(links, s * xis, "left")))),),
+        "the error is carried across each link with Ad(F) where Ad(F^-1) belongs "
+        "(F^-1 Delta F F, not F Delta F F^-1)": _links_reference(
+            np.stack([se3.inverse(F_link) for F_link in links]), xis),
     }
 
 
@@ -885,7 +950,7 @@ def _navigation_extra(run, rng):
 
 question("tool_error", parts=(Part("", (6,)),), case=_navigation_case,
          reference=_navigation_reference, variants=_navigation_variants,
-         extra=_navigation_extra)
+         extra=_navigation_extra, extra_first=True)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1095,7 +1160,10 @@ question("planar_sensitivity", parts=(Part("", (3, 6), blocks=PLANAR_BLOCKS),),
          variants=lambda L, theta: {
              "the columns are in the order [d p / d theta, d p / d L]; the exercise orders "
              "[d p / d L, d p / d theta]": (np.roll(_planar_sensitivity(L, theta)[0], 3, 1),),
-             "theta was converted from degrees, but it is already in radians": (
+             "theta was converted from degrees, but it is already in radians":
+                 _planar_sensitivity(L, np.radians(theta)),
+             "theta was converted from degrees (with the factor pi/180 of the chain rule), but "
+             "it is already in radians": (
                  jacobian(lambda q: _planar_tip(q[:3], np.radians(q[3:])),
                           np.concatenate([L, theta])),)},
          tol=1e-7)
@@ -1219,7 +1287,8 @@ def _mc_case(rng, edge):
 def _mc_verify(got, Ts, Ss, n, seed):
     (S_mc,) = got
     (S_lin,) = _chain_cov(Ts, Ss)
-    (S_left,) = _chain_cov(Ts, Ss, "left")
+    T = np.linalg.multi_dot(list(Ts)) if len(Ts) > 1 else Ts[0]
+    S_left = se3.adjoint(T) @ S_lin @ se3.adjoint(T).T
     # Standard error of a sample covariance entry: sqrt((S_ii S_jj + S_ij^2) / n).
     d = np.sqrt(np.diag(S_lin))
     se = np.sqrt((np.outer(d, d) ** 2 + S_lin ** 2) / n)
@@ -1286,6 +1355,12 @@ question("point_covariance", parts=(Part("", (3, 3)),), case=_point_case, refere
          forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-9)
 
 
+def _block_diagonal(S):
+    D = np.zeros_like(S)
+    D[:3, :3], D[3:, 3:] = S[:3, :3], S[3:, 3:]
+    return D
+
+
 def _point_mean(T, S, b, h=1e-4):
     """T b + 1/2 sum_k lambda_k D^2_{u_k} f, f(xi) = T Exp(xi) b, S = sum_k lambda_k u_k u_k^T."""
     def f(xi):
@@ -1299,6 +1374,8 @@ question("point_mean", parts=(Part("", (3,)),), case=_point_case, reference=_poi
          variants=lambda T, S, b: {
              "this is the first-order mean T b: the second-order term is missing": (
                  se3.act(T, b),),
+             "the term from the correlation of rho and phi (E[phi x rho]) is missing": (
+                 _point_mean(T, _block_diagonal(S), b)),
              "the second-order term has the wrong sign: a rotated point is pulled towards the "
              "axis, not pushed out": (2 * se3.act(T, b) - _point_mean(T, S, b)[0],)},
          forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-6)

@@ -41,15 +41,15 @@ from importlib import resources
 import numpy as np
 from scipy import stats
 
-from . import _check, dualquat, euler, quaternion
+from . import _check, dualquat, euler, quaternion, uncertainty
 
 __all__ = [
     "dual_quaternion_mean", "relative_displacements", "kinematic_covariances",
     "principal_axes", "confidence_scale", "ellipsoid_radii", "ellipsoid_volume",
     "ellipsoid_surface", "mahalanobis2", "displacements_from_dual_rodrigues",
     "KinematicConfidence", "kinematic_confidence",
-    "rtcl_parameters", "rtcl_covariance", "RTCL", "rtcl",
-    "load_yu2023_table1", "yu2023_dual_quaternions", "yu2023_poses",
+    "rtcl_parameters", "rtcl_covariance", "RTCL", "rtcl", "region_coverage", "REGIONS",
+    "load_yu2023_table1", "yu2023_dual_quaternions", "yu2023_poses", "yu2023_parameters",
     "PrintedTable", "load_yu2023_tables",
     "Conventions", "YU2023_CONVENTIONS", "PAPER_CONVENTIONS", "CONVENTION_OPTIONS",
     "TableComparison", "reproduce_tables", "search_conventions",
@@ -238,23 +238,45 @@ def ellipsoid_surface(cov, alpha, n=24):
     return (u * ellipsoid_radii(values, alpha)) @ vectors.T
 
 
-def mahalanobis2(x, cov, mean=None):
-    """Squared Mahalanobis distance (x - mean)^T cov^-1 (x - mean); ``x`` (..., d), ``cov`` (d, d).
+def _correlation(cov):
+    """(scales, correlation matrices, degenerate) of covariances (..., d, d).
 
-    ValueError when ``cov`` is degenerate (an eigenvalue at or below 1e-12 of the largest): the
-    region is then flat and membership is not a matter of a finite distance.
+    The degeneracy test is on the correlation matrix, so it does not depend on units: a 6-D
+    covariance of translations in mm and rotations in rad is not flat just because its
+    eigenvalues span many decades. Degenerate: a zero variance, or a correlation eigenvalue at
+    or below ``DEGENERATE_RTOL`` of the largest.
+    """
+    scale = np.sqrt(np.clip(np.diagonal(cov, axis1=-2, axis2=-1), 0.0, None))
+    flat = np.any(scale <= 0.0, axis=-1)
+    s = np.where(scale > 0.0, scale, 1.0)
+    corr = cov / (s[..., :, None] * s[..., None, :])
+    values = np.linalg.eigvalsh(corr)
+    flat |= values[..., 0] <= DEGENERATE_RTOL * np.max(values, axis=-1, initial=0.0)
+    return s, corr, flat
+
+
+def mahalanobis2(x, cov, mean=None):
+    """Squared Mahalanobis distance (x - mean)^T cov^-1 (x - mean); ``x`` (..., d), ``cov``
+    (..., d, d), broadcasting.
+
+    Computed in standardised coordinates x_k / sqrt(cov_kk) with the correlation matrix, which
+    keeps full accuracy when the coordinates have different units. ValueError when ``cov`` is
+    degenerate (see :func:`_correlation`): the region is then flat and membership is not a
+    matter of a finite distance.
     """
     cov = np.asarray(cov, dtype=np.float64)
-    values, vectors = principal_axes(cov)
-    d = values.shape[-1]
-    top = np.max(values, axis=-1, initial=0.0)
-    if np.any(values[..., 0] <= DEGENERATE_RTOL * top):
+    principal_axes(cov)  # shape, symmetry and PSD checks
+    scale, corr, flat = _correlation(cov)
+    if np.any(flat):
+        values = np.linalg.eigvalsh(cov)
         raise ValueError(f"cov is degenerate (eigenvalues {np.array2string(values, precision=3)}): "
                          "the region has zero thickness along the first principal axis")
+    d = cov.shape[-1]
     x = _check.array(x, "x", (d,))
     if mean is not None:
         x = x - _check.array(mean, "mean", (d,))
-    y = np.einsum("...ij,...i->...j", vectors, x)
+    values, vectors = np.linalg.eigh(corr)
+    y = np.einsum("...ij,...i->...j", vectors, x / scale)
     return np.sum(y * y / values, axis=-1)
 
 
@@ -414,13 +436,79 @@ def rtcl(params, level=0.95):
     _set_of(params, "params", (k,), k + 1)
     cov = rtcl_covariance(params)
     values, vectors = principal_axes(cov)
-    if values[0] <= DEGENERATE_RTOL * values[-1]:
+    if _correlation(cov)[2]:
         raise ValueError(f"the RTCL covariance is degenerate (eigenvalues "
                          f"{np.array2string(values, precision=3)}): the parameters lie in a "
                          "lower-dimensional subspace")
     alpha = confidence_scale(level, k)
     return RTCL(np.mean(params, axis=0), cov, values, vectors, alpha,
                 ellipsoid_radii(values, alpha), float(level))
+
+
+# -- the three regions side by side ----------------------------------------------------------------
+#: The regions :func:`region_coverage` tests, in its order.
+REGIONS = ("kinematic", "kinematic_r", "kinematic_r0", "dual_rodrigues_6d", "rtcl", "se3")
+
+
+def _inside(x, cov, alpha):
+    """x (..., m, d) against one covariance (..., d, d) per set: x^T cov^-1 x <= alpha^2."""
+    return mahalanobis2(x, cov[..., None, :, :]) <= alpha ** 2
+
+
+def region_coverage(fit, test, level=0.95, side="right", conventions=None):
+    """Fraction of the displacements ``test`` that lie in each ``level`` region fitted to ``fit``.
+
+    ``fit`` (..., n, 8) and ``test`` (..., m, 8) unit dual quaternions; the leading dimensions
+    are independent experiments. The regions (keys of the result, each an array (...)):
+
+    * ``"kinematic"``: inside both kinematic ellipsoids of Yu et al. (eqs. (8), (11), (14)-(16),
+      relative displacements on ``side``), each at ``level`` with 3 degrees of freedom;
+      ``"kinematic_r"``, ``"kinematic_r0"``: inside the one or the other;
+    * ``"dual_rodrigues_6d"``: the 6-D ellipsoid of (r, r0) jointly, second moments about the
+      mean as eq. (15), alpha^2 = chi2.ppf(level, 6) (the two ellipsoids' joint version);
+    * ``"rtcl"``: the RTCL ellipsoid of the parameters (d, Euler angles) read with
+      ``conventions`` (:func:`yu2023_parameters`; default :data:`YU2023_CONVENTIONS`), as
+      :func:`rtcl`;
+    * ``"se3"``: the tangent-space Gaussian on SE(3): :func:`lielib.uncertainty.mean`,
+      :func:`lielib.uncertainty.covariance` (right, ddof=1), chi-square with 6 degrees.
+
+    Needs n >= 7 (a 6-D covariance from n points about their mean has rank <= n - 1);
+    ValueError when a covariance is degenerate.
+    """
+    _side(side)
+    fit = _set_of(_unit_dual(fit, "fit"), "fit", (8,), 7)
+    test = _set_of(_unit_dual(test, "test"), "test", (8,), 1)
+    lead = np.broadcast_shapes(fit.shape[:-2], test.shape[:-2])
+    fit = np.broadcast_to(fit, lead + fit.shape[-2:])
+    test = np.broadcast_to(test, lead + test.shape[-2:])
+    a3, a6 = confidence_scale(level, 3), confidence_scale(level, 6)
+    out = {}
+
+    mean = dual_quaternion_mean(fit)
+    r, r0 = dualquat.dual_rodrigues(relative_displacements(fit, mean, side))
+    cov_r, cov_r0 = kinematic_covariances(r, r0)
+    t, t0 = dualquat.dual_rodrigues(relative_displacements(test, mean, side))
+    out["kinematic_r"] = _inside(t, cov_r, a3)
+    out["kinematic_r0"] = _inside(t0, cov_r0, a3)
+    out["kinematic"] = out["kinematic_r"] & out["kinematic_r0"]
+    joint = np.concatenate([r, r0], axis=-1)
+    out["dual_rodrigues_6d"] = _inside(np.concatenate([t, t0], axis=-1),
+                                       rtcl_covariance(joint, np.zeros(6)), a6)
+
+    conventions = YU2023_CONVENTIONS if conventions is None else conventions
+    p_fit = rtcl_parameters(*yu2023_parameters(fit, conventions))
+    p_test = rtcl_parameters(*yu2023_parameters(test, conventions))
+    m = np.mean(p_fit, axis=-2)
+    out["rtcl"] = _inside(p_test - m[..., None, :], rtcl_covariance(p_fit), a6)
+
+    # lielib.uncertainty puts the samples first: (n, ..., 4, 4).
+    T_fit = np.moveaxis(dualquat.to_matrix(fit), -3, 0)
+    T_test = dualquat.to_matrix(test)
+    M = uncertainty.mean(T_fit)
+    S = uncertainty.covariance(T_fit, M, side="right", ddof=1)
+    d = uncertainty.mahalanobis(T_test, M[..., None, :, :], S[..., None, :, :])
+    out["se3"] = d ** 2 <= a6 ** 2
+    return {k: np.mean(out[k], axis=-1) for k in REGIONS}
 
 
 # -- the paper's data ----------------------------------------------------------------------------
@@ -527,6 +615,27 @@ def yu2023_poses(d, angles, conventions=YU2023_CONVENTIONS, length_scale=1e-3):
     (mm to m by default), rotations as in :func:`yu2023_dual_quaternions`."""
     dq = yu2023_dual_quaternions(np.asarray(d, dtype=np.float64) * length_scale, angles, conventions)
     return dualquat.to_matrix(dq)
+
+
+def yu2023_parameters(dq, conventions=YU2023_CONVENTIONS):
+    """The Table-1 parameters (d, angles) of unit dual quaternions (..., 8): the inverse of
+    :func:`yu2023_dual_quaternions` (d in the unit of the dual part, angles as ``conventions``
+    read them, in (alpha, beta, gamma) order). Angles come from
+    :func:`lielib.euler.from_matrix`, so they are in (-180, 180] degrees (or radians) and a
+    gimbal-locked rotation gets the third angle 0.
+    """
+    _check_conventions(conventions)
+    dq = _unit_dual(dq, "dq")
+    R, t = dualquat.to_rt(dq)
+    if conventions.dual_part == "qt":
+        # qd = 1/2 qr t: the translation is expressed before the rotation, d = R^T t.
+        t = np.einsum("...ji,...j->...i", R, t)
+    if conventions.passive:
+        R = np.swapaxes(R, -1, -2)
+    a = euler.from_matrix(R, conventions.euler_seq, degrees=conventions.angle_unit == "deg")
+    angles = np.empty_like(a)
+    angles[..., list(conventions.euler_order)] = a
+    return t, angles
 
 
 # -- the printed tables --------------------------------------------------------------------------

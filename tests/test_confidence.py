@@ -8,7 +8,7 @@ import pytest
 from scipy import stats
 
 from lielib import confidence as C
-from lielib import dualquat, euler, quaternion, se3, uncertainty
+from lielib import dualquat, euler, quaternion, se3, so3, uncertainty
 
 
 def same_pose(a, b, tol=1e-10):
@@ -363,3 +363,88 @@ def test_each_table_follows_from_the_printed_previous_one(name, previous):
     assert np.all(np.abs(cmp.deviation) <= bound), (name, cmp.deviation, bound)
     chained = C.reproduce_tables(C.YU2023_CONVENTIONS, source="table1")[name]
     assert not np.array_equal(cmp.computed, chained.computed)  # it did start from the print
+
+
+# -- Table-1 parameters of displacements, and the regions side by side -------------------------------
+@pytest.mark.parametrize("changes", [{}, {"passive": True}, {"dual_part": "qt"},
+                                     {"euler_seq": "XYZ", "euler_order": (0, 1, 2)},
+                                     {"angle_unit": "rad"}])
+def test_yu2023_parameters_invert_the_reading(rng, changes):
+    conv = dataclasses.replace(C.YU2023_CONVENTIONS, **changes)
+    d = rng.uniform(-20.0, 20.0, (5, 3))
+    angles = rng.uniform(-80.0, 80.0, (5, 3)) * (np.pi / 180 if conv.angle_unit == "rad" else 1)
+    d_back, angles_back = C.yu2023_parameters(C.yu2023_dual_quaternions(d, angles, conv), conv)
+    np.testing.assert_allclose(d_back, d, atol=1e-12)
+    np.testing.assert_allclose(angles_back, angles, atol=1e-11)
+
+
+def test_yu2023_parameters_of_table1(table1, table1_dq):
+    d, angles = C.yu2023_parameters(table1_dq)
+    np.testing.assert_allclose(d, table1[0], atol=1e-12)
+    np.testing.assert_allclose(angles, table1[1], atol=1e-12)
+    with pytest.raises(ValueError, match="unit dual quaternions"):
+        C.yu2023_parameters(2.0 * table1_dq)
+
+
+def test_region_coverage_is_the_level_for_small_gaussian_spreads():
+    # Block-diagonal, small: every region is exact to first order, and (r, r0) are then
+    # independent, so both kinematic ellipsoids hold level^2.
+    rng = np.random.default_rng(7)
+    center = se3.from_rt(so3.exp([0.1, -0.2, 0.3]), [2.0, -1.0, 3.0])
+    S = np.diag([0.5, 0.8, 0.3, 0.004, 0.006, 0.003]) ** 2
+    fit, test = (dualquat.from_matrix(uncertainty.sample(center, S, n, rng)) for n in (4000, 6000))
+    cov = C.region_coverage(fit, test)
+    assert tuple(cov) == C.REGIONS
+    # 5 binomial standard deviations of the 6000 test draws, plus twice the spread (about
+    # 0.003) of the true coverage of a region fitted to 4000 draws.
+    five_sigma = 5.0 * np.sqrt(0.95 * 0.05 / 6000) + 0.006
+    for name in ("kinematic_r", "kinematic_r0", "dual_rodrigues_6d", "rtcl", "se3"):
+        assert abs(cov[name] - 0.95) < five_sigma, (name, cov[name])
+    assert abs(cov["kinematic"] - 0.95 ** 2) < five_sigma
+
+
+def test_region_coverage_is_batched_and_matches_the_single_regions(rng, table1_dq):
+    fits = np.stack([table1_dq, table1_dq[::-1]])          # two experiments, same set
+    test = dualquat.from_matrix(uncertainty.sample(dualquat.to_matrix(table1_dq[0]),
+                                                   np.diag([1.0] * 3 + [0.01] * 3) ** 2, 50, rng))
+    cov = C.region_coverage(fits, test)
+    for name in C.REGIONS:
+        assert cov[name].shape == (2,)
+        assert cov[name][0] == pytest.approx(cov[name][1], abs=1e-12)
+    kc = C.kinematic_confidence(table1_dq)
+    in_r, in_r0 = kc.contains(test)
+    assert cov["kinematic"][0] == pytest.approx(np.mean(in_r & in_r0))
+    assert cov["kinematic_r"][0] == pytest.approx(np.mean(in_r))
+    region = C.rtcl(C.rtcl_parameters(*C.yu2023_parameters(table1_dq)))
+    inside = region.contains(C.rtcl_parameters(*C.yu2023_parameters(test)))
+    assert cov["rtcl"][0] == pytest.approx(np.mean(inside))
+    T = dualquat.to_matrix(table1_dq)
+    M = uncertainty.mean(T)
+    d2 = uncertainty.mahalanobis(dualquat.to_matrix(test), M, uncertainty.covariance(T, M)) ** 2
+    assert cov["se3"][0] == pytest.approx(np.mean(d2 <= stats.chi2.ppf(0.95, 6)))
+
+
+def test_region_coverage_bad_input(table1_dq):
+    with pytest.raises(ValueError, match="at least 7"):
+        C.region_coverage(table1_dq[:6], table1_dq)
+    with pytest.raises(ValueError, match="unit dual quaternions"):
+        C.region_coverage(table1_dq, 3.0 * table1_dq)
+    with pytest.raises(ValueError, match="side"):
+        C.region_coverage(table1_dq, table1_dq, side="up")
+    flat = np.repeat(table1_dq[:1], 7, axis=0)
+    with pytest.raises(ValueError, match="degenerate"):
+        C.region_coverage(flat, table1_dq)
+
+
+def test_mahalanobis2_does_not_depend_on_units(rng):
+    # Rotations in rad and translations in mm: eigenvalues 1e-10 ... 1e2, far from degenerate.
+    A = rng.standard_normal((6, 6))
+    corr = A @ A.T + 6 * np.eye(6)
+    x = rng.standard_normal((20, 6))
+    reference = np.einsum("ni,ij,nj->n", x, np.linalg.inv(corr), x)
+    units = np.array([1e-5, 2e-5, 1e-5, 3.0, 5.0, 10.0])
+    cov = corr * np.outer(units, units)
+    assert np.linalg.eigvalsh(cov)[0] < 1e-12 * np.linalg.eigvalsh(cov)[-1]
+    np.testing.assert_allclose(C.mahalanobis2(x * units, cov), reference, rtol=1e-12)
+    with pytest.raises(ValueError, match="degenerate"):
+        C.mahalanobis2(x, np.outer(units, units))  # rank one

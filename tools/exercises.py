@@ -164,8 +164,12 @@ def _write_page(student_nb, page, name):
     nb.cells = ([nb.cells[first_md], nbformat.v4.new_markdown_cell(PAGE_NOTE.format(name=name))]
                 + init + rest)
     text = jupytext.writes(nb, fmt="md:myst")
-    # The jupytext header the book's other pages have, without version stamps.
+    # The jupytext header the book's other pages have, without version stamps, and the
+    # execution switch (jupytext drops metadata keys it does not know).
     text = re.sub(r"\n    (format_version|jupytext_version): [^\n]*", "", text, count=2)
+    text = text.replace("\n---\n", "\nmystnb:\n  execution_mode: 'off'\n---\n", 1)
+    # A target for chapters to link to: {ref}`ex04_three_link_chain`.
+    text = text.replace("\n# ", f"\n({name})=\n# ", 1)
     page.write_text(text)
 
 
@@ -256,6 +260,7 @@ def grade_in_process(notebook, autograder_zip, workdir):
         shutil.copy(f, workdir / f.name)
     nb = nbformat.read(notebook, as_version=4)
     env = {"__name__": "__main__"}
+    sys.modules.pop("kinecheck", None)  # each notebook gets a fresh kinecheck, as in a kernel
     cwd = os.getcwd()
     sys.path.insert(0, str(workdir))
     try:
@@ -324,10 +329,11 @@ def _patch_execution(cell_timeout, check_timeout):
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
             self.interrupt_on_timeout = True
-            # Cells that run tests (grader.check, otter's own) get the tests' own time limits.
+            # Otter's cells (its set-up imports otter, slow on a busy machine) and the cells that
+            # run tests (grader.check) get the tests' time limit; the student's cells the other.
             self.timeout_func = lambda cell: (
-                check_timeout if ".check(" in cell.source or "Checker." in cell.source
-                else cell_timeout)
+                check_timeout if "otter" in cell.source or ".check(" in cell.source
+                or "Checker." in cell.source else cell_timeout)
             self.iopub_timeout = 30
 
     pre.ExecutePreprocessor = TimeLimitedExecutePreprocessor

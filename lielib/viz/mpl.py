@@ -256,7 +256,7 @@ def plot_projections(mean, cov, level=LEVEL, points=None, planes=("xz", "yz", "x
     return fig, axes
 
 
-def plot_pose_samples(ax, T, scale=0.1, points=True, frames=True, max_frames=150, alpha=0.35,
+def plot_pose_samples(ax, T, scale=0.1, points=True, frames=True, max_frames=150, alpha=0.5,
                       color=SAMPLE_COLOR):
     """A Monte Carlo cloud of poses (n, 4, 4): their positions and (the first ``max_frames``
     of) their frame axes, thin and translucent, so that the spread of orientation shows too."""

@@ -61,6 +61,7 @@ html, body {{margin: 0; height: 100%; overflow: hidden; background: #fff;}}
 </style></head>
 <body><div id="meshcat-pane"></div>
 <script id="lielib-commands" type="application/json">{commands}</script>
+<script id="lielib-target" type="application/json">{target}</script>
 <script>
 function lielibMissing(what) {{
   var p = document.createElement("p");
@@ -78,11 +79,12 @@ function lielibReplay() {{
     for (var i = 0; i < bin.length; i++) bytes[i] = bin.charCodeAt(i);
     viewer.handle_command_bytearray(bytes);
   }}
-  if ({controls}) {{
-    // The animation's play, pause and time slider live in meshcat's control panel.
-    viewer.gui.__folders["Scene"].close();
-    viewer.gui.open();
-  }}
+  var target = JSON.parse(document.getElementById("lielib-target").textContent);
+  viewer.controls.target.set(target[0], target[1], target[2]);
+  viewer.controls.update();
+  // The animation's play, pause and time slider are in meshcat's control panel ("Open
+  // Controls"); with the scene tree folded they are the first thing it shows.
+  viewer.gui.__folders["Scene"].close();
   window.lielibViewer = viewer;
 }}
 </script>
@@ -159,6 +161,10 @@ def _link(p0, p1):
     return se3.from_rt(R, 0.5 * (p0 + p1)), length
 
 
+def _y_up(p):
+    return [float(p[0]), float(p[2]), float(-p[1])]
+
+
 def _link_in_frame(T):
     """The vector from each frame's origin to the next one's, in the first frame's axes:
     ``R_i^T (t_{i+1} - t_i)``. (..., n, 4, 4) -> (..., n - 1, 3)."""
@@ -184,7 +190,7 @@ class Scene:
     """
 
     def __init__(self, height=420, fps=30, loop="repeat", title="3-d scene", grid=(2.0, 0.25),
-                 camera=(1.6, -2.0, 1.3), target=(0.0, 0.0, 0.0)):
+                 camera=(2.2, -2.8, 1.9), target=(0.0, 0.0, 0.0)):
         if loop not in _LOOPS:
             raise ValueError(f"loop must be one of {sorted(_LOOPS)}, got {loop!r}")
         self._recorder = _Recorder()
@@ -229,15 +235,20 @@ class Scene:
             out.append(_pack(cmd))
         return out
 
-    def camera(self, position, target=(0.0, 0.0, 0.0)):
-        """Put the camera at ``position`` looking at ``target`` (the centre it orbits about)."""
+    def camera(self, position, target=(0.0, 0.0, 0.0), fov=40.0):
+        """Put the camera at ``position`` looking at ``target`` (the centre it orbits about),
+        with a vertical field of view of ``fov`` degrees (meshcat's 75 distorts the edges)."""
         position = _check.array(position, "position", (3,))
         target = _check.array(target, "target", (3,))
-        offset = position - target
-        self.vis["/Cameras/default"].set_transform(se3.from_rt(np.eye(3), target))
-        # The viewer turns the camera's parent by +90 degrees about x (three.js is y-up).
-        self.vis["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(offset[0]), float(offset[2]), float(-offset[1])])
+        if not np.linalg.norm(position - target) > 0:
+            raise ValueError("camera: position and target must differ")
+        cam = self.vis["/Cameras/default/rotated/<object>"]
+        # The camera's parent undoes the viewer's turn to z-up: its coordinates are three.js's
+        # y-up ones, (x, z, -y) of ours.
+        cam.set_property("position", _y_up(position))
+        cam.set_property("fov", float(fov))
+        # meshcat has no command for the point the orbit controls look at; the page sets it.
+        self._target = _y_up(target)
         return self
 
     # -- drawing ---------------------------------------------------------------------------
@@ -332,7 +343,8 @@ class Scene:
         self.vis[name + "/surface"].set_object(g.Ellipsoid(radii), surface)
         self.vis[name + "/surface"].set_transform(pose)
         if wireframe:
-            wire = g.MeshBasicMaterial(color=hex_to_int(color), wireframe=True, opacity=0.6)
+            wire = g.MeshBasicMaterial(color=hex_to_int(color), wireframe=True, opacity=0.25,
+                                       depthWrite=False)
             self.vis[name + "/wireframe"].set_object(g.Ellipsoid(radii), wire)
             self.vis[name + "/wireframe"].set_transform(pose)
         return self
@@ -400,7 +412,7 @@ class Scene:
     def _page(self, viewer_tag):
         commands = json.dumps([base64.b64encode(c).decode("ascii") for c in self.commands])
         return _PAGE.format(title=html.escape(self.title), commands=commands, viewer=viewer_tag,
-                            controls="true" if self._animation.clips else "false")
+                            target=json.dumps(self._target))
 
     def save(self, path, viewer=None):
         """Write the scene as an HTML page (standalone unless ``viewer`` is given); return the path."""

@@ -1,0 +1,327 @@
+"""Sphinx extension: the verified-formulas and errata appendices, built from the chapters' checks.
+
+Every verdict, formula and erratum that ``lielib.symbolic.check`` displays in a notebook carries
+a JSON record in its HTML output (``<script type="application/json" class="lielib-record">``).
+myst-nb turns ``text/html`` outputs into raw nodes when it reads a notebook, so on
+``doctree-read`` this extension collects the records of each document into the environment
+(purged and merged with the document, so cached notebook outputs still count). The
+``{verified-formulas}`` and ``{errata}`` directives leave placeholders; a post-transform that
+runs before references are resolved replaces them with tables: formula id, name, a link to the
+chapter anchor where it is derived, its source (a citation) and location, its status and how
+each check went; for errata, what the source prints, what is right, the kind of slip and the
+evidence. Pages with placeholders are re-read on every build, so both appendices always reflect
+the current chapters.
+
+Records that make no sense -- an erratum without refuting evidence, a failed check, a formula id
+used with two meanings -- are reported as warnings, which the strict build turns into errors.
+"""
+
+import json
+import re
+
+from docutils import nodes
+from sphinx import addnodes
+from sphinx.transforms.post_transforms import SphinxPostTransform
+from sphinx.util import logging
+from sphinx.util.docutils import SphinxDirective
+
+__version__ = "1.0"
+
+logger = logging.getLogger(__name__)
+
+RECORD = re.compile(
+    r'<script type="application/json" class="lielib-record">(.*?)</script>', re.S)
+SCHEMA = 1
+NB_OUTPUT = ("cell_code_output", "mime_bundle")
+STATUS_TEXT = {"proved": "proved", "numeric": "checked numerically", None: "NOT checked"}
+
+
+class lielib_placeholder(nodes.General, nodes.Element):
+    """Where a table goes; ``kind`` is "verified-formulas" or "errata"."""
+
+
+def _in_notebook_output(node):
+    parent = node.parent
+    while parent is not None:
+        if isinstance(parent, nodes.container) and parent.get("nb_element") in NB_OUTPUT:
+            return True
+        parent = parent.parent
+    return False
+
+
+def _warn(message, docname, subtype):
+    logger.warning(message, location=docname, type="lielib", subtype=subtype)
+
+
+def _valid(record, docname):
+    """Check one record's shape and meaning; warn and return False when it cannot be used."""
+    kind = record.get("type")
+    if record.get("schema") != SCHEMA or kind not in ("formula", "check", "erratum"):
+        _warn(f"lielib record with unknown schema or type: {record!r:.200}", docname, "record")
+        return False
+    if not record.get("anchor"):
+        _warn(f"lielib record without an anchor: {record!r:.200}", docname, "record")
+        return False
+    if kind == "check" and not record.get("passed"):
+        _warn(f"check {record.get('anchor')} of {record.get('formula')} FAILED: "
+              f"{record.get('how')}", docname, "failed")
+        return False
+    if kind == "erratum":
+        evidence = record.get("evidence") or []
+        where = f"{record.get('source')}, {record.get('where')}"
+        if not evidence:
+            _warn(f"erratum in {where} has no evidence", docname, "erratum")
+            return False
+        for ev in evidence:
+            if not (ev.get("method") == "refutation" and ev.get("status") == "refuted"
+                    and ev.get("passed")):
+                _warn(f"erratum in {where}: evidence {ev.get('anchor')} does not refute the "
+                      "printed version", docname, "erratum")
+                return False
+    return True
+
+
+def collect_records(app, doctree):
+    env = app.env
+    docname = env.docname
+    records, seen = [], set()
+    for raw in doctree.findall(nodes.raw):
+        if "html" not in raw.get("format", "").split() or not _in_notebook_output(raw):
+            continue
+        for match in RECORD.finditer(raw.astext()):
+            try:
+                record = json.loads(match.group(1))
+            except json.JSONDecodeError as err:
+                _warn(f"unreadable lielib record ({err})", docname, "record")
+                continue
+            if record.get("anchor") in seen:
+                continue  # the same output displayed twice
+            if _valid(record, docname):
+                seen.add(record["anchor"])
+                records.append(record)
+    if not hasattr(env, "lielib_records"):
+        env.lielib_records = {}
+    if records:
+        env.lielib_records[docname] = records
+    else:
+        env.lielib_records.pop(docname, None)
+
+
+def purge_doc(app, env, docname):
+    getattr(env, "lielib_records", {}).pop(docname, None)
+    getattr(env, "lielib_appendix_docs", set()).discard(docname)
+
+
+def merge_info(app, env, docnames, other):
+    if not hasattr(env, "lielib_records"):
+        env.lielib_records = {}
+    if not hasattr(env, "lielib_appendix_docs"):
+        env.lielib_appendix_docs = set()
+    for docname in docnames:
+        if docname in getattr(other, "lielib_records", {}):
+            env.lielib_records[docname] = other.lielib_records[docname]
+        if docname in getattr(other, "lielib_appendix_docs", set()):
+            env.lielib_appendix_docs.add(docname)
+
+
+def outdated(app, env, added, changed, removed):
+    """Re-read the appendix pages on every build: their tables depend on every chapter."""
+    return sorted(d for d in getattr(env, "lielib_appendix_docs", set())
+                  if d in env.found_docs and d not in added | changed)
+
+
+class _Placeholder(SphinxDirective):
+    has_content = False
+    kind = ""
+
+    def run(self):
+        if not hasattr(self.env, "lielib_appendix_docs"):
+            self.env.lielib_appendix_docs = set()
+        self.env.lielib_appendix_docs.add(self.env.docname)
+        node = lielib_placeholder(kind=self.kind)
+        # A math node makes Sphinx load MathJax on this page; the tables hold formulas.
+        node += nodes.math("", "")
+        return [node]
+
+
+class VerifiedFormulas(_Placeholder):
+    kind = "verified-formulas"
+
+
+class Errata(_Placeholder):
+    kind = "errata"
+
+
+# ---------------------------------------------------------------------------------------------
+# Tables
+
+
+def _doc_order(env):
+    """Documents in reading order (the toctree's next links from the root), then the rest."""
+    rel = env.collect_relations()
+    order, doc = [], env.config.root_doc
+    while doc is not None and doc not in order:
+        order.append(doc)
+        doc = rel.get(doc, (None, None, None))[2]
+    return order + sorted(set(env.found_docs) - set(order))
+
+
+def _para(*children, text=None):
+    p = nodes.paragraph()
+    if text is not None:
+        p += nodes.Text(text)
+    for c in children:
+        p += c
+    return p
+
+
+def _table(headers, rows, classes):
+    table = nodes.table(classes=["lielib-table", *classes])
+    tgroup = nodes.tgroup(cols=len(headers))
+    table += tgroup
+    for _ in headers:
+        tgroup += nodes.colspec(colwidth=1)
+    head = nodes.thead()
+    row = nodes.row()
+    for h in headers:
+        entry = nodes.entry()
+        entry += _para(text=h)
+        row += entry
+    head += row
+    tgroup += head
+    body = nodes.tbody()
+    for ids, cells in rows:
+        row = nodes.row(ids=ids)
+        for cell in cells:
+            entry = nodes.entry()
+            entry.extend(cell)
+            row += entry
+        body += row
+    tgroup += body
+    return table
+
+
+class FillAppendices(SphinxPostTransform):
+    """Replace the placeholders with tables (before ReferencesResolver: citations resolve)."""
+
+    default_priority = 5
+
+    def run(self, **kwargs):
+        for node in list(self.document.findall(lielib_placeholder)):
+            build = self.formulas_table if node["kind"] == "verified-formulas" else self.errata_table
+            node.replace_self(build())
+
+    # -- helpers --------------------------------------------------------------------------
+    def link(self, docname, anchor, text):
+        uri = self.app.builder.get_relative_uri(self.env.docname, docname) + "#" + anchor
+        return nodes.reference("", text, internal=True, refuri=uri)
+
+    def title(self, docname):
+        t = self.env.titles.get(docname)
+        return t.astext() if t is not None else docname
+
+    def cite(self, key):
+        return addnodes.pending_xref("", nodes.inline(key, key), refdomain="cite", reftype="t",
+                                     reftarget=key, refdoc=self.env.docname, refwarn=True)
+
+    def sources(self, sources):
+        out = []
+        for i, s in enumerate(sources):
+            p = _para(self.cite(s["key"]), nodes.Text(", " + s["where"]))
+            out.append(p)
+        return out
+
+    def records(self):
+        store = getattr(self.env, "lielib_records", {})
+        for doc in _doc_order(self.env):
+            for record in store.get(doc, []):
+                yield doc, record
+
+    # -- verified formulas -------------------------------------------------------------------
+    def formulas_table(self):
+        formulas = {}
+        for doc, r in self.records():
+            if r["type"] not in ("formula", "check") or not r.get("formula"):
+                continue
+            f = formulas.setdefault(r["formula"], {"name": r["name"], "sources": r["sources"],
+                                                   "declared": None, "first": None, "checks": []})
+            if (f["name"], f["sources"]) != (r["name"], r["sources"]):
+                _warn(f"formula {r['formula']} is registered with two meanings: "
+                      f"{f['name']!r} and {r['name']!r}", doc, "formula")
+            if r["type"] == "formula":
+                f["declared"] = f["declared"] or (doc, r["anchor"])
+            else:
+                f["first"] = f["first"] or (doc, r["anchor"])
+                f["checks"].append((doc, r))
+        if not formulas:
+            return [_para(text="No chapter has registered a formula yet.")]
+        rows = []
+        for fid, f in formulas.items():
+            doc, anchor = f["declared"] or f["first"]
+            statuses = {r["status"] for _, r in f["checks"]}
+            status = "proved" if "proved" in statuses else ("numeric" if statuses else None)
+            checks = nodes.bullet_list()
+            for cdoc, r in f["checks"]:
+                item = nodes.list_item()
+                err = "" if r.get("max_error") is None else f" Largest error {r['max_error']:.2g}"
+                tol = "" if r.get("tolerance") is None else f" (tolerance {r['tolerance']:.2g})"
+                item += _para(self.link(cdoc, r["anchor"], r["method"]),
+                              nodes.Text(f" — {STATUS_TEXT[r['status']]}: {r['how']}.{err}{tol}"
+                                         + ("." if err else "")))
+                checks += item
+            how = [checks] if f["checks"] else [_para(text="—")]
+            status_node = nodes.inline(text=STATUS_TEXT[status],
+                                       classes=["lielib-status", (status or "unchecked")])
+            rows.append(([f"verified-{re.sub(r'[^a-z0-9]+', '-', fid)}"], [
+                [_para(nodes.literal(text=fid))],
+                [_para(text=f["name"])],
+                [_para(self.link(doc, anchor, self.title(doc)))],
+                self.sources(f["sources"]),
+                [_para(status_node)],
+                how,
+            ]))
+        return [_table(["Formula", "Name", "Derived in", "Source", "Status", "How it was checked"],
+                       rows, ["lielib-verified"])]
+
+    # -- errata ------------------------------------------------------------------------------
+    def errata_table(self):
+        rows = []
+        for doc, r in self.records():
+            if r["type"] != "erratum":
+                continue
+            evidence = nodes.bullet_list()
+            for ev in r["evidence"] + r.get("support", []):
+                item = nodes.list_item()
+                dev = "" if ev.get("max_error") is None else f" Deviation {ev['max_error']:.2g}."
+                label = "refutes the printed version" if ev["status"] == "refuted" else \
+                    f"checks the right version ({ev.get('formula')})"
+                item += _para(self.link(doc, ev["anchor"], label),
+                              nodes.Text(f": {ev['what']}. {ev['how']}.{dev}"))
+                evidence += item
+            where = _para(self.cite(r["source"]), nodes.Text(", " + r["where"]))
+            note = [_para(text=r["note"])] if r.get("note") else []
+            rows.append(([], [
+                [where],
+                [_para(nodes.math(r["printed"], r["printed"]))],
+                [_para(nodes.math(r["right"], r["right"]))] + note,
+                [_para(text=r["kind"])],
+                [evidence],
+                [_para(self.link(doc, r["anchor"], self.title(doc)))],
+            ]))
+        if not rows:
+            return [_para(text="No chapter has found an error in the sources yet.")]
+        return [_table(["Source and location", "Prints", "Right", "Kind", "Evidence", "Found in"],
+                       rows, ["lielib-errata"])]
+
+
+def setup(app):
+    app.add_node(lielib_placeholder)
+    app.add_directive("verified-formulas", VerifiedFormulas)
+    app.add_directive("errata", Errata)
+    app.connect("doctree-read", collect_records)
+    app.connect("env-purge-doc", purge_doc)
+    app.connect("env-merge-info", merge_info)
+    app.connect("env-get-outdated", outdated)
+    app.add_post_transform(FillAppendices)
+    return {"version": __version__, "env_version": SCHEMA, "parallel_read_safe": True,
+            "parallel_write_safe": True}
