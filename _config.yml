@@ -29,6 +29,9 @@ launch_buttons:
 sphinx:
   # Book builds make the 3-d scenes load the viewer shipped in _static (lielib/viz/sphinx.py).
   extra_extensions: [lielib.viz.sphinx]
+  # Builds the verified-formulas and errata appendices from the chapters' check records.
+  local_extensions:
+    lielib_records: book/_ext
   config:
     # MathJax comes from a local copy (`make assets`), never from a CDN.
     mathjax_path: mathjax/tex-chtml.js

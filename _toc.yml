@@ -32,4 +32,6 @@ parts:
     chapters:
       - file: book/appendices/index
         sections:
+          - file: book/appendices/verified-formulas
+          - file: book/appendices/errata
           - file: book/appendices/bibliography

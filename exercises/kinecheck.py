@@ -31,9 +31,8 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy import optimize
 
-from lielib import se3, so3, uncertainty
+from lielib import se3, so3
 
 TIME_LIMIT = float(os.environ.get("LIELIB_EXERCISE_TIME_LIMIT", "30"))
 OUTPUT_LIMIT = 100_000  # characters a function may print in one test case
@@ -107,16 +106,42 @@ def _forbidding(fn, forbidden):
     scope = getattr(fn, "__globals__", {})
     patches += [(scope, name, value) for name, value in list(scope.items())
                 if callable(value) and id(value) in traps]
+    # Aliases held by the function itself: closure cells and default arguments.
+    cells = [c for c in (getattr(fn, "__closure__", None) or ())
+             if _cell_value(c) is not None and id(_cell_value(c)) in traps]
+    defaults = getattr(fn, "__defaults__", None)
     for where, name, value in patches:
         where[name] = traps[id(value)]
+    originals = [c.cell_contents for c in cells]
+    for c in cells:
+        c.cell_contents = traps[id(c.cell_contents)]
+    if defaults:
+        fn.__defaults__ = tuple(traps.get(id(d), d) for d in defaults)
     try:
         yield
     finally:
         for where, name, value in reversed(patches):
             where[name] = value
+        for c, value in zip(cells, originals):
+            c.cell_contents = value
+        if defaults:
+            fn.__defaults__ = defaults
 
 
-_TIMED_OUT = {}  # question name -> limit, for functions that ran out of time in this process
+def _cell_value(cell):
+    try:
+        return cell.cell_contents
+    except ValueError:  # an empty cell
+        return None
+
+
+def _uncertainty():
+    # Imported when first needed: it pulls in scipy.stats, and every graded kernel pays imports.
+    from lielib import uncertainty
+    return uncertainty
+
+
+_TIMED_OUT = {}  # code object -> limit, for functions that ran out of time in this process
 
 
 class Budget:
@@ -144,9 +169,11 @@ def call(fn, name, args, budget, forbidden=()):
         raise AssertionError(f"`{name}` must be a function, but it is a {type(fn).__name__}")
     if budget.left() <= 0:
         raise AssertionError(f"{name} used up its time limit of {budget.seconds:g} s")
-    if name in _TIMED_OUT:
+    # The same code that ran out of time is not waited for again; a redefined function is.
+    key = getattr(fn, "__code__", fn)
+    if key in _TIMED_OUT:
         raise AssertionError(f"{name} did not finish within its time limit in an earlier test "
-                             f"({_TIMED_OUT[name]:g} s); it is not run again")
+                             f"({_TIMED_OUT[key]:g} s); it is not run again")
     args = copy.deepcopy(args)  # a function that modifies its inputs must not spoil the check
     out = _Capped(OUTPUT_LIMIT)
     start = time.monotonic()
@@ -155,7 +182,7 @@ def call(fn, name, args, budget, forbidden=()):
             with _forbidding(fn, forbidden), _time_limit(budget.left()):
                 result = fn(*args)
     except _OutOfTime:
-        _TIMED_OUT[name] = budget.seconds
+        _TIMED_OUT[key] = budget.seconds
         raise AssertionError(
             f"{name} did not finish within the time limit of {budget.seconds:g} s for this "
             "test (an endless loop, or a loop over far too many samples?)") from None
@@ -374,9 +401,17 @@ def check(name, fn, seeds, mistakes=None, edge=False):
     for i, seed in enumerate(seeds):
         rng = np.random.default_rng(seed)
         desc, args = q.case(rng, edge)
-        where = f"{name}: wrong on test case {i + 1} of {len(seeds)} ({desc}, seed {seed}): "
+        case = f"test case {i + 1} of {len(seeds)} ({desc}, seed {seed})"
+        where = f"{name}: wrong on {case}: "
+
+        def run_case(*args, case=case):
+            try:
+                return read_answer(call(fn, name, args, budget, forbidden), q.parts, name)
+            except AssertionError as e:
+                raise AssertionError(f"{case}: {e}") from None
+
         if q.verify is not None:
-            got = run(*args)
+            got = run_case(*args)
             problem = q.verify(got, *args)
             if problem:
                 found = _match(got, mistakes, args, q, name)
@@ -385,7 +420,10 @@ def check(name, fn, seeds, mistakes=None, edge=False):
         want = tuple(np.asarray(w, float) for w in q.reference(*args))
         # Sizes that depend on the case (None in the question) come from the reference.
         parts = tuple(Part(p.name, w.shape, p.blocks, p.allow_inf) for p, w in zip(q.parts, want))
-        got = read_answer(call(fn, name, args, budget, forbidden), parts, name)
+        try:
+            got = read_answer(call(fn, name, args, budget, forbidden), parts, name)
+        except AssertionError as e:
+            raise AssertionError(f"{case}: {e}") from None
         if _all_close(got, want, q.tol):
             continue
         variants = dict(q.variants(*args)) if q.variants else {}
@@ -848,7 +886,7 @@ def _links_variants(links, xis):
 
 question("chain_error", parts=(Part("", (6,)),), case=_links_case,
          reference=_links_reference, variants=_links_variants,
-         forbidden=lambda: [uncertainty.chain, uncertainty.jac_chain])
+         forbidden=lambda: [_uncertainty().chain, _uncertainty().jac_chain])
 
 
 def _links_matrix(links):
@@ -878,7 +916,7 @@ question("chain_error_matrix",
          case=lambda rng, edge: (lambda d, a: (d, (a[0],)))(*_links_case(rng, edge)),
          reference=lambda links: (_links_matrix(links),),
          variants=_links_matrix_variants,
-         forbidden=lambda: [uncertainty.chain, uncertainty.jac_chain, uncertainty.jac_compose])
+         forbidden=lambda: [_uncertainty().chain, _uncertainty().jac_chain, _uncertainty().jac_compose])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1049,6 +1087,7 @@ question("box_constraints",
 
 
 def _max_rotation(F, bs, eps, beta):
+    from scipy import optimize
     A, lo, hi = _box_reference(F, bs, eps, beta)
     best = []
     for j in range(3):
@@ -1084,6 +1123,8 @@ def _pivot_case(rng, edge):
 
 
 def _pivot_fit(Rs, ps):
+    from scipy import optimize
+
     def residuals(x):
         return ((Rs @ x[:3]) + ps - x[3:]).ravel()
     sol = optimize.least_squares(residuals, np.zeros(6), xtol=1e-15, ftol=1e-15, gtol=1e-15)
@@ -1201,7 +1242,7 @@ def _uncertain_case(rng, edge):
 
 
 def _inverse_cov(T, S, side):
-    return (uncertainty.inverse(T, S, side=side)[1],)
+    return (_uncertainty().inverse(T, S, side=side)[1],)
 
 
 def _inverse_cov_variants(T, S, side):
@@ -1217,7 +1258,7 @@ for _side in ("right", "left"):
              parts=(Part("", (6, 6)),), case=_uncertain_case,
              reference=lambda T, S, side=_side: _inverse_cov(T, S, side),
              variants=lambda T, S, side=_side: _inverse_cov_variants(T, S, side),
-             forbidden=lambda: [uncertainty.inverse, uncertainty.jac_inverse],
+             forbidden=lambda: [_uncertainty().inverse, _uncertainty().jac_inverse],
              tol=1e-9)
 
 
@@ -1234,11 +1275,11 @@ def _pair_case(rng, edge):
 
 
 def _compose_cov(T1, S1, T2, S2, side="right"):
-    return (uncertainty.compose(T1, S1, T2, S2, side=side)[1],)
+    return (_uncertainty().compose(T1, S1, T2, S2, side=side)[1],)
 
 
 def UNCERTAINTY_FORBIDDEN():
-    return [uncertainty.compose, uncertainty.chain, uncertainty.jac_compose, uncertainty.jac_chain]
+    return [_uncertainty().compose, _uncertainty().chain, _uncertainty().jac_compose, _uncertainty().jac_chain]
 
 question("compose_covariance", parts=(Part("", (6, 6)),), case=_pair_case,
          reference=_compose_cov,
@@ -1262,7 +1303,7 @@ def _chain_cov_case(rng, edge):
 
 
 def _chain_cov(Ts, Ss, side="right"):
-    return (uncertainty.chain(list(Ts), list(Ss), side=side)[1],)
+    return (_uncertainty().chain(list(Ts), list(Ss), side=side)[1],)
 
 
 question("chain_covariance", parts=(Part("", (6, 6)),), case=_chain_cov_case,
@@ -1327,8 +1368,8 @@ def _mc_extra(run, rng):
 
 question("monte_carlo_covariance", parts=(Part("", (6, 6)),), case=_mc_case, reference=None,
          verify=_mc_verify, extra=_mc_extra,
-         forbidden=lambda: UNCERTAINTY_FORBIDDEN() + [uncertainty.sample,
-                                                      uncertainty.covariance])
+         forbidden=lambda: UNCERTAINTY_FORBIDDEN() + [_uncertainty().sample,
+                                                      _uncertainty().covariance])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1343,7 +1384,7 @@ def _point_case(rng, edge):
 
 
 def _point_cov(T, S, b, side="right"):
-    return (uncertainty.act(T, S, b, side=side)[1],)
+    return (_uncertainty().act(T, S, b, side=side)[1],)
 
 
 question("point_covariance", parts=(Part("", (3, 3)),), case=_point_case, reference=_point_cov,
@@ -1352,7 +1393,7 @@ question("point_covariance", parts=(Part("", (3, 3)),), case=_point_case, refere
              "right, T Exp(xi)": _point_cov(T, S, b, "left"),
              "the rotation part is missing: only the translation errors move the point here":
                  _point_cov(T, np.pad(S[:3, :3], ((0, 3), (0, 3))), b)},
-         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-9)
+         forbidden=lambda: [_uncertainty().act, _uncertainty().jac_act], tol=1e-9)
 
 
 def _block_diagonal(S):
@@ -1378,7 +1419,7 @@ question("point_mean", parts=(Part("", (3,)),), case=_point_case, reference=_poi
                  _point_mean(T, _block_diagonal(S), b)),
              "the second-order term has the wrong sign: a rotated point is pulled towards the "
              "axis, not pushed out": (2 * se3.act(T, b) - _point_mean(T, S, b)[0],)},
-         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-6)
+         forbidden=lambda: [_uncertainty().act, _uncertainty().jac_act], tol=1e-6)
 
 
 def _shift_ratio(T, S, b):
@@ -1400,4 +1441,4 @@ question("mean_shift_in_sigmas", parts=(Part("", ()),), case=_point_case,
              "the shift must be divided by the standard deviation, the square root of the "
              "largest eigenvalue, not by the eigenvalue itself": (lambda d, v: (
                  np.array(d / v),))(*_shift_and_sigma(T, S, b))},
-         forbidden=lambda: [uncertainty.act, uncertainty.jac_act], tol=1e-5)
+         forbidden=lambda: [_uncertainty().act, _uncertainty().jac_act], tol=1e-5)

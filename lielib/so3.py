@@ -15,12 +15,19 @@ Sources: E. Gallo (2022), sections 5.3 (exp, log), 5.7 (powers, slerp, plus/minu
 slides on Rodrigues' formula, the exponential and Cayley representations and on renormalizing
 a rotation matrix -- ``seeds/001_8e0ee2c104014584.txt``.
 
-Numerics. Every coefficient that is 0/0 at ``theta = 0`` is evaluated from its Taylor series
-below a threshold (``SERIES_BELOW`` or ``SERIES_BELOW_Q`` in :mod:`lielib.se3`) and from the
-closed form above it; the thresholds are chosen so that both sides are accurate to a few ulp.
+Numerics. The Rodrigues coefficients sin(t)/t and (1 - cos t)/t^2 come from the half-angle
+tangent ``tan(t/2)`` (no cancellation at any angle, one vectorized transcendental call); below
+``TINY_ANGLE`` they equal their limits at 0 to double precision. Every coefficient whose closed
+form cancels near ``theta = 0`` is evaluated from its Taylor series below a threshold
+(``SERIES_BELOW`` or ``SERIES_BELOW_Q`` in :mod:`lielib.se3`), on the small angles only, and from
+the closed form above it; the thresholds are chosen so that both sides are accurate to a few ulp.
 ``log`` takes the angle from ``atan2(|antisymmetric part|, symmetric part)`` and, when
 ``cos(theta) < 0`` (``LOG_AXIS_FROM_SYMMETRIC_BELOW_COS``), the axis from the symmetric part
 ``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
+
+Speed. ``exp``, ``log`` and the rotation checks run block by block on a "structure of arrays"
+copy of the batch (:func:`lielib._check.blocked`); the ``_*_soa`` functions below are the same
+formulas on arrays whose batch axis is last, and :mod:`lielib.se3` builds on them.
 """
 
 from fractions import Fraction
@@ -40,18 +47,22 @@ __all__ = [
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for arguments that must be rotations.
 ROTATION_TOL = 1e-6
-#: Below this angle the coefficients sin/theta, (1-cos)/theta^2, (theta-sin)/theta^3 and
-#: 1/theta^2 - cot(theta/2)/(2 theta) come from their Taylor series (theta/sin in ``log`` and
-#: tan(theta/2)/theta in ``to_cayley``, whose series converge only for theta < pi: below 0.1).
+#: Below this angle the coefficients (theta-sin)/theta^3 and 1/theta^2 - cot(theta/2)/(2 theta),
+#: whose closed forms cancel, come from their Taylor series (tan(theta/2)/theta in ``to_cayley``,
+#: whose series converges only for theta < pi: below 0.1).
 SERIES_BELOW = 1.0
 #: ``log`` takes the axis from the symmetric part of R when cos(theta) is below this.
 LOG_AXIS_FROM_SYMMETRIC_BELOW_COS = 0.0
 #: ``to_cayley`` refuses angles within this distance of pi (|c| = tan(theta/2) > ~2e9).
 CAYLEY_PI_TOL = 1e-9
+#: Below this angle sin(t)/t = 1, (1 - cos t)/t^2 = 1/2 and tan(t/2)/t = 1/2 in double precision
+#: (the next terms, t^2/6, t^2/24 and t^2/24, are below half an ulp), so the half-angle forms are
+#: evaluated at TINY_ANGLE instead of at t, which also removes the 0/0 at t = 0.
+TINY_ANGLE = 1e-8
 
 _I3 = np.eye(3)
 
-# Even Bernoulli numbers B_2, B_4, ..., B_24 (exact), for the cot and theta/sin series.
+# Even Bernoulli numbers B_2, B_4, ..., B_24 (exact), for the cot and tan series.
 _B2N = [Fraction(1, 6), Fraction(-1, 30), Fraction(1, 42), Fraction(-1, 30), Fraction(5, 66),
         Fraction(-691, 2730), Fraction(7, 6), Fraction(-3617, 510), Fraction(43867, 798),
         Fraction(-174611, 330), Fraction(854513, 138), Fraction(-236364091, 2730)]
@@ -63,15 +74,10 @@ def _coefficients(term, n):
 
 # Taylor coefficients in powers of theta^2; 12-14 terms leave a truncation error below 1e-18
 # at the thresholds (the cot series converges for theta < 2 pi, the others everywhere).
-# sin t / t, (1 - cos t) / t^2, (t - sin t) / t^3:
-_SIN_OVER = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 1)), 12)
-_ONE_MINUS_COS = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 2)), 12)
+# (t - sin t) / t^3:
 _T_MINUS_SIN = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 3)), 12)
 # 1/t^2 - cot(t/2)/(2t) = sum_{n>=1} (-1)^(n+1) B_2n t^(2n-2) / (2n)!
 _INV_COT = _coefficients(lambda k: (-1) ** k * _B2N[k] / factorial(2 * k + 2), 12)
-# t/sin t = sum_{n>=0} (-1)^(n+1) (2^2n - 2) B_2n t^2n / (2n)!
-_T_OVER_SIN = (1.0,) + _coefficients(
-    lambda k: (-1) ** k * (2 ** (2 * k + 2) - 2) * _B2N[k] / factorial(2 * k + 2), 11)
 # tan(t/2)/t = sum_{n>=1} (-1)^(n-1) 2 (2^2n - 1) B_2n t^(2n-2) / (2n)!  (converges for t < pi)
 _TAN_HALF_OVER = _coefficients(
     lambda k: (-1) ** k * 2 * (2 ** (2 * k + 2) - 1) * _B2N[k] / factorial(2 * k + 2), 12)
@@ -81,39 +87,77 @@ def _series(theta2, coeffs):
     """Horner evaluation of sum_k coeffs[k] theta2^k."""
     out = np.full_like(theta2, coeffs[-1])
     for c in coeffs[-2::-1]:
-        out = out * theta2 + c
+        out *= theta2
+        out += c
     return out
 
 
-def _split(theta, below):
-    """Mask of angles taken from the series, and the angles with those replaced by 1 (no 0/0)."""
-    small = theta < below
-    return small, np.where(small, 1.0, theta)
-
-
 def _coefficient(theta, coeffs, closed_form, below=SERIES_BELOW):
-    small, safe = _split(theta, below)
-    return np.where(small, _series(theta * theta, coeffs), closed_form(safe))
+    # The closed form everywhere (at `below` for the small angles: no 0/0), then the series on
+    # the small angles only, so that a batch without small angles pays for one comparison.
+    out = np.asarray(closed_form(np.maximum(theta, below)))
+    small = theta < below
+    if small.any():
+        out[small] = _series(np.square(theta[small]), coeffs)
+    return out
 
 
-def _sin_over(theta):
-    return _coefficient(theta, _SIN_OVER, lambda t: np.sin(t) / t)
+def _rodrigues_coefficients(theta2):
+    """``(sin t / t, (1 - cos t) / t^2)`` at ``t = sqrt(theta2)``, from ``tau = tan(t/2)``:
+    ``sin t / t = 2 tau / (t (1 + tau^2))`` and ``(1 - cos t) / t^2 = (tau / t) (sin t / t)``.
+    """
+    if np.ndim(theta2) == 0:
+        a, b = _rodrigues_coefficients(np.reshape(theta2, 1))
+        return a[0], b[0]
+    t = np.sqrt(theta2)
+    np.maximum(t, TINY_ANGLE, out=t)
+    tau = np.multiply(t, 0.5)
+    np.tan(tau, out=tau)
+    k = np.divide(tau, t, out=t)                  # tan(t/2) / t
+    a = np.multiply(tau, tau, out=tau)
+    a += 1.0
+    np.divide(2.0, a, out=a)                      # 2 cos^2(t/2)
+    a *= k                                        # sin t / t
+    return a, np.multiply(k, a, out=k)
 
 
-def _one_minus_cos_over(theta):
-    # 2 sin^2(t/2) instead of 1 - cos t: no cancellation at any angle.
-    return _coefficient(theta, _ONE_MINUS_COS, lambda t: 2.0 * (np.sin(0.5 * t) / t) ** 2)
-
-
-def _t_minus_sin_over(theta):
-    return _coefficient(theta, _T_MINUS_SIN, lambda t: (t - np.sin(t)) / t ** 3)
+def _t_minus_sin_over(theta, sin_over):
+    # (t - sin t)/t^3 = (1 - sin(t)/t)/t^2, with sin(t)/t at theta (from _rodrigues_coefficients).
+    return _coefficient(theta, _T_MINUS_SIN, lambda t: (1.0 - sin_over) / (t * t))
 
 
 def _inv_cot_coefficient(theta):
-    # cot(t/2) = cos/sin of the half angle: accurate up to and at pi, unlike (1 + cos t)/sin t.
-    return _coefficient(
-        theta, _INV_COT,
-        lambda t: (1.0 - 0.5 * t * np.cos(0.5 * t) / np.sin(0.5 * t)) / (t * t))
+    # cot(t/2) = 1/tan(t/2): accurate up to and at pi, unlike (1 + cos t)/sin t.
+    return _coefficient(theta, _INV_COT, lambda t: (1.0 - 0.5 * t / np.tan(0.5 * t)) / (t * t))
+
+
+def _norm2(v):
+    """Squared norms of the columns of ``v`` (3, m)."""
+    sq = np.square(v[:3])
+    out = np.add(sq[0], sq[1], out=sq[0])
+    out += sq[2]
+    return out
+
+
+def _dot(u, v):
+    """Dot products of the columns of ``u`` and ``v`` (3, m)."""
+    p = u[:3] * v[:3]
+    out = np.add(p[0], p[1], out=p[0])
+    out += p[2]
+    return out
+
+
+def _cyclic(v):
+    """``v`` (3, ...) extended to (5, ...) by its first two rows, so that the cyclic shifts
+    ``v[i + 1]`` and ``v[i + 2]`` are the slices ``[1:4]`` and ``[2:5]``."""
+    return np.concatenate((v[:3], v[:2]))
+
+
+def _cross_soa(a, b, out=None):
+    """``a x b`` of columns, ``a`` and ``b`` cyclic (5, m) (see :func:`_cyclic`) -> (3, m)."""
+    out = np.multiply(a[1:4], b[2:5], out=out)
+    out -= a[2:5] * b[1:4]
+    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -162,12 +206,40 @@ def exp(w):
 
     Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
     """
-    w = _check.array(w, "w", (3,))
-    theta = np.linalg.norm(w, axis=-1)
-    W = hat(w)
-    a = _sin_over(theta)[..., None, None]
-    b = _one_minus_cos_over(theta)[..., None, None]
-    return _I3 + a * W + b * (W @ W)
+    w = np.asarray(w, dtype=np.float64)
+
+    def block(wb, out, check):
+        wT = wb.T                                    # (3, m) view: numpy loops along the batch
+        _exp_soa(wT, _norm2(wT), out=out.reshape(-1, 9).T)
+        return True
+
+    return _check.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)),
+                          finite=(0,))
+
+
+def _exp_soa(w, theta2, coefficients=None, out=None):
+    """Rodrigues' formula on columns: ``w`` (3, m) rotation vectors, ``theta2`` their squared
+    norms -> (9, m) with row ``3 i + j`` holding ``R_ij`` (written into ``out`` when given).
+
+    Written as ``cos(t) I + ((1 - cos t)/t^2) w w^T + (sin t/t) hat(w)`` (``hat(w)^2 =
+    w w^T - t^2 I``). ``coefficients``: ``_rodrigues_coefficients(theta2)`` when already known.
+    """
+    a, b = _rodrigues_coefficients(theta2) if coefficients is None else coefficients
+    m = theta2.shape
+    if out is None:
+        out = np.empty((9,) + m)
+    M = np.multiply((b * w)[:, None], w[None, :]).reshape((9,) + m)   # b w_i w_j
+    cos = np.multiply(b, theta2)
+    np.subtract(1.0, cos, out=cos)
+    np.add(M[0::4], cos, out=out[0::4])
+    aw = np.multiply(a, w, out=M[0::4])                               # a (x, y, z)
+    np.subtract(M[1], aw[2], out=out[1])                              # R01 = b x y - a z
+    np.add(M[2], aw[1], out=out[2])                                   # R02 = b x z + a y
+    np.add(M[3], aw[2], out=out[3])                                   # R10 = b x y + a z
+    np.subtract(M[5], aw[0], out=out[5])                              # R12 = b y z - a x
+    np.subtract(M[6], aw[1], out=out[6])                              # R20 = b x z - a y
+    np.add(M[7], aw[0], out=out[7])                                   # R21 = b y z + a x
+    return out
 
 
 def log(R, tol=ROTATION_TOL):
@@ -177,7 +249,8 @@ def log(R, tol=ROTATION_TOL):
     ``w = theta / (2 sin theta) vee(R - R^T)``; both lose accuracy (near 0 and near pi), so
     here ``theta = atan2(|a|, (tr R - 1) / 2)`` with ``a = vee(R - R^T) / 2 = sin(theta) n``, and
 
-    * for ``cos(theta) >= 0``: ``w = (theta / sin theta) a`` (series for theta/sin near 0);
+    * for ``cos(theta) >= 0``: ``w = (theta / |a|) a``, i.e. ``theta / sin(theta)`` with the sine
+      that ``theta`` was computed from (both are accurate to a few ulp down to 0; w = 0 at a = 0);
     * for ``cos(theta) < 0``: ``n`` from the symmetric part, ``(R + R^T)/2 - cos(theta) I =
       (1 - cos theta) n n^T`` (its column of largest diagonal entry, normalized), signed so that
       ``n . a >= 0``. At ``theta = pi`` exactly (``n . a == 0``) both signs are logarithms; the
@@ -185,28 +258,56 @@ def log(R, tol=ROTATION_TOL):
 
     ``R`` must be a rotation within ``tol``. (..., 3, 3) -> (..., 3).
     """
-    R = _check.rotation(R, "R", tol)
-    a = vee(R)
-    s = np.linalg.norm(a, axis=-1)
-    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    R = np.asarray(R, dtype=np.float64)
+
+    def block(Rb, out, check):
+        S = _check.soa(Rb, 2, cyclic=0)
+        if check and not _check.rotation_accepts(S, tol):
+            return False
+        _log_soa(S, out=out.T)
+        return True
+
+    return _check.blocked(block, (R,), ((3, 3),), (3,),
+                          lambda: _check.rotation_exact(R, "R", tol))
+
+
+def _log_soa(S, out=None):
+    """:func:`log` on columns: ``S`` (>= 3, >= 3, m) with ``S[i, j] = R_ij`` -> ``(w, theta)``,
+    ``w`` (3, m) (written into ``out`` when given) and the angles ``theta`` (m,)."""
+    m = S.shape[2:]
+    a = np.empty((3,) + m)
+    np.subtract(S[2, 1], S[1, 2], out=a[0])
+    np.subtract(S[0, 2], S[2, 0], out=a[1])
+    np.subtract(S[1, 0], S[0, 1], out=a[2])
+    a *= 0.5                                                 # sin(theta) n
+    s = np.sqrt(_norm2(a))
+    c = S[0, 0] + S[1, 1]
+    c += S[2, 2]
+    c -= 1.0
+    c *= 0.5                                                 # cos(theta)
     theta = np.arctan2(s, c)
 
-    # theta / sin(theta); its series converges only for theta < pi, hence the lower threshold.
-    small = theta < 0.1
-    safe_s = np.where(small | (s == 0.0), 1.0, s)
-    ratio = np.where(small, _series(theta * theta, _T_OVER_SIN), theta / safe_s)
-    w_near_zero = ratio[..., None] * a
-
-    S = 0.5 * (R + np.swapaxes(R, -1, -2)) - c[..., None, None] * _I3
-    i = np.argmax(np.diagonal(S, axis1=-2, axis2=-1), axis=-1)
-    col = np.take_along_axis(S, i[..., None, None], axis=-1)[..., 0]
+    # Symmetric part minus cos(theta) I: (1 - cos theta) n n^T; its column j with the largest
+    # diagonal entry (the first such, as argmax) is (1 - cos theta) n_j n with n_j^2 >= 1/3.
+    sym = np.add(S[:3, :3], S[:3, :3].swapaxes(0, 1))
+    sym *= 0.5
+    d = sym.reshape((9,) + m)[0::4]
+    d -= c
+    first = (d[0] >= d[1]) & (d[0] >= d[2])
+    second = d[1] >= d[2]
+    col = np.where(first, sym[:, 0], np.where(second, sym[:, 1], sym[:, 2]))
     # In the cos < 0 branch |col| >= (1 - cos) / sqrt(3) > 0.57; elsewhere only guard 0/0.
-    n = col / np.maximum(np.linalg.norm(col, axis=-1), 1e-300)[..., None]
-    sign = np.where(np.sum(n * a, axis=-1) < 0.0, -1.0, 1.0)
-    w_near_pi = (sign * theta)[..., None] * n
-
+    scale = np.sqrt(_norm2(col))
+    np.maximum(scale, 1e-300, out=scale)
+    np.divide(theta, scale, out=scale)
+    scale[_dot(col, a) < 0.0] *= -1.0                                 # theta / |col|, signed: n . a >= 0
     far = c < LOG_AXIS_FROM_SYMMETRIC_BELOW_COS
-    return np.where(far[..., None], w_near_pi, w_near_zero)
+    # theta / sin(theta) = theta / |a| for cos >= 0 (no 0/0: theta = 0 where |a| = 0 there).
+    ratio = theta / np.maximum(s, 1e-300)
+    factor = np.where(far, scale, ratio)
+    vec = np.where(far, col, a)
+    w = np.multiply(vec, factor, out=out)
+    return w, theta
 
 
 def adjoint(R, tol=ROTATION_TOL):
@@ -258,11 +359,11 @@ def jac_left_inv(w):
 
 def _jac(w, side):
     w = _check.array(w, "w", (3,))
-    theta = np.linalg.norm(w, axis=-1)
+    theta2 = np.einsum("...i,...i->...", w, w)
     W = hat(w)
-    b = _one_minus_cos_over(theta)[..., None, None]
-    c = _t_minus_sin_over(theta)[..., None, None]
-    return _I3 + side * b * W + c * (W @ W)
+    a, b = _rodrigues_coefficients(theta2)
+    c = _t_minus_sin_over(np.sqrt(theta2), a)[..., None, None]
+    return _I3 + side * b[..., None, None] * W + c * (W @ W)
 
 
 def _jac_inv(w, side):
@@ -361,8 +462,7 @@ def is_rotation(R, tol=1e-9):
     # Non-finite entries are zeroed only so that _check validates the shape alone.
     a = _check.array(np.where(finite, a, 0.0), "R", (3, 3))
     finite = finite.all(axis=(-2, -1))
-    err = np.abs(np.swapaxes(a, -1, -2) @ a - _I3).max(axis=(-2, -1), initial=0.0)
-    det = np.linalg.det(a) if a.size else np.ones(a.shape[:-2])
+    err, det = _check.rotation_error(a)
     return finite & (err <= tol) & (np.abs(det - 1.0) <= tol)
 
 

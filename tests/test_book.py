@@ -55,6 +55,7 @@ def test_a_failing_cell_fails_the_build(tmp_path, cell, fails):
     shutil.copy(ROOT / "book" / "references.bib", tmp_path / "book" / "references.bib")
     shutil.copytree(ROOT / "book" / "_assets", tmp_path / "book" / "_assets",
                     ignore=shutil.ignore_patterns("mathjax", "meshcat"))
+    shutil.copytree(ROOT / "book" / "_ext", tmp_path / "book" / "_ext")  # _config.yml loads it
     (tmp_path / "_toc.yml").write_text("format: jb-book\nroot: book/index\n")
     (tmp_path / "book" / "index.md").write_text(
         "---\njupytext:\n  text_representation:\n    format_name: myst\n"

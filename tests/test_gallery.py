@@ -157,3 +157,17 @@ def test_a_scene_without_its_viewer_is_reported(chromium, tmp_path):
     report = chromium.open(page, settle_ms=800)
     assert any("lielib scene" in e for e in report.js_errors), report.js_errors
     assert [v for _, v in report.scenes] == ["no canvas"]
+
+
+@pytest.mark.browser
+def test_a_live_scene_inlines_its_viewer_and_draws(chromium, tmp_path, monkeypatch):
+    """Outside a book build (a running notebook) the frame carries the viewer itself."""
+    monkeypatch.delenv(sc.VIEWER_ENV, raising=False)
+    page = tmp_path / "notebook.html"
+    page.write_text("<!DOCTYPE html><html><body>"
+                    f"{viz.Scene().frame('f').ellipsoid('e', [0, 0, 0.5], np.eye(3) / 50)._repr_html_()}"
+                    "</body></html>")
+    report = chromium.open(page, settle_ms=800)
+    assert not report.problems(), report.problems()
+    assert [v for _, v in report.scenes] == ["ok"]
+

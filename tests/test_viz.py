@@ -447,12 +447,19 @@ def test_the_sphinx_extension_sets_the_viewer_and_checks_pages(monkeypatch, tmp_
         class config:
             html_static_path = ["assets"]
 
+        handlers = {}
+
         def connect(self, event, fn):
-            self.handler = fn
+            self.handlers[event] = fn
+
+        def handler(self, *args):
+            self.handlers["html-page-context"](*args)
 
     app = App()
     ext.setup(app)
     assert os.environ[sc.VIEWER_ENV] == sc.BOOK_VIEWER
+    app.handlers["build-finished"](app, None)
+    assert sc.VIEWER_ENV not in os.environ
     page = {"body": viz.Scene().iframe(sc.BOOK_VIEWER)}
     app.handler(app, "p", "page.html", page, None)
     assert len(warnings) == 1 and "make assets" in warnings[0]

@@ -20,7 +20,7 @@ Typical use in a chapter::
 """
 
 from . import cases, check, dual, dualquat, quaternion, se3, so3, zero
-from .base import as_square, as_vector, matrix, norm, scalar, vector
+from .base import as_square, as_vector, inverse, matrix, norm, scalar, vector
 
 __all__ = ["cases", "check", "dual", "dualquat", "quaternion", "se3", "so3", "zero",
-           "as_square", "as_vector", "matrix", "norm", "scalar", "vector"]
+           "as_square", "as_vector", "inverse", "matrix", "norm", "scalar", "vector"]

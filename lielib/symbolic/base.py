@@ -6,7 +6,7 @@ column. Every symbol made here is real, so that ``conjugate`` and ``Abs`` stay o
 
 import sympy as sp
 
-__all__ = ["vector", "matrix", "scalar", "as_vector", "as_square", "norm"]
+__all__ = ["vector", "matrix", "scalar", "as_vector", "as_square", "norm", "inverse"]
 
 _XYZ = ("x", "y", "z")
 
@@ -52,3 +52,12 @@ def norm(v):
     """Euclidean norm ``sqrt(v . v)`` of a column."""
     v = sp.Matrix(v)
     return sp.sqrt((v.T * v)[0, 0])
+
+
+def inverse(M):
+    """``adj(M) / det(M)``: no pivoting, so no zero tests on symbolic entries (sympy's default
+    Gaussian elimination can spend minutes deciding whether a trigonometric pivot is zero)."""
+    M = sp.Matrix(M)
+    if M.rows != M.cols:
+        raise ValueError(f"M must be square, got shape {M.shape}")
+    return M.adjugate(method="berkowitz") / M.det(method="berkowitz")

@@ -281,7 +281,7 @@ def identity(f, lhs, rhs, *, assume=(), what=None, strict=False, points=40, doma
     ok, how = zero.is_zero_matrix(L - R, assume)
     if ok:
         return _finish(Verdict(F, "identity", "proved", what,
-                               f"sympy reduced lhs − rhs to 0: {how}", 0.0))
+                               f"exact: sympy reduced lhs − rhs to 0 ({how})"))
     dev, point, _ = zero.deviation(L, R, assume, domain, points, dps, seed)
     if dev <= NUMERIC_IDENTITY_TOL:
         how = (f"sympy could not reduce lhs − rhs to 0 ({how}); checked numerically to "
@@ -322,7 +322,8 @@ def first_order(f, lhs, rhs, small, *, order=1, assume=(), what=None, look_ahead
     eps = sp.Dummy("epsilon", positive=True)
     D = (L - R).xreplace({s: eps * s for s in _symbols(small)})
     top = order + look_ahead
-    expanded = D.applyfunc(lambda e: sp.series(e, eps, 0, top + 1).removeO())
+    cache = {}
+    expanded = D.applyfunc(lambda e: _taylor(e, eps, top, cache))
     what = what or F.name
     for j in range(order + 1):
         C = expanded.applyfunc(lambda e: e.coeff(eps, j))
@@ -344,13 +345,35 @@ def first_order(f, lhs, rhs, small, *, order=1, assume=(), what=None, look_ahead
         tail = f"no difference up to order {top}"
     else:
         tail = f"the difference starts at order {residual_order}"
-    how = (f"terms of lhs − rhs up to order {order} in the small quantities vanish exactly; "
+    how = (f"exact: the terms of lhs − rhs up to order {order} in the small quantities vanish; "
            f"{tail}")
-    v = Verdict(F, "first-order", "proved", what, how, 0.0,
+    v = Verdict(F, "first-order", "proved", what, how,
                 details={"order": order, "residual_order": residual_order,
                          "residual": sp.latex(residual) if residual is not None else None})
     v.residual, v.residual_order = residual, residual_order
     return _finish(v)
+
+
+def _taylor(e, eps, order, cache):
+    """Taylor polynomial of ``e`` in ``eps`` up to ``eps**order``, term by term.
+
+    Expanding first and expanding each eps-dependent factor once (``cache``) is much faster
+    than ``sympy.series`` on a whole matrix entry, whose terms repeat across entries.
+    """
+    total = []
+    for term in sp.Add.make_args(sp.expand(e)):
+        coeff, dep = term.as_independent(eps, as_Add=False)
+        if dep == 1:
+            total.append(term)
+            continue
+        if dep not in cache:
+            base, k = dep.as_base_exp()
+            if base == eps and k.is_Integer:
+                cache[dep] = dep if k <= order else sp.Integer(0)
+            else:
+                cache[dep] = sp.series(dep, eps, 0, order + 1).removeO()
+        total.append(coeff * cache[dep])
+    return sp.expand(sp.Add(*total))
 
 
 def _presub(e, constraints):
@@ -393,7 +416,8 @@ def series(f, expr, var, coefficients, *, step=2, what=None, rtol=2.0**-52, thre
             raise ValueError(f"coefficient {k} must be a float or an exact rational, got {c!r}")
     worst = max(errors)
     passed = not stray and worst <= rtol
-    how = f"{K} coefficients of {var}^({step}k) from sympy's series"
+    how = (f"{K} coefficient{'s' if K > 1 else ''} of {var}^({step}k) against sympy's series"
+           if step > 1 else f"{K} coefficient{'s' if K > 1 else ''} against sympy's series")
     if stray:
         how += f"; but the powers {stray} have nonzero coefficients"
     details = {"coefficient_errors": errors}
@@ -450,18 +474,20 @@ def agree(f, expr, args, fn, cases, *, tol=1e-12, dps=40, what=None, name=None):
     its arguments; ``cases`` maps a label to a tuple of arrays, one per argument, with a leading
     batch dimension (see :mod:`lielib.symbolic.cases`). The reference is ``expr`` evaluated with
     mpmath at ``dps`` digits at the same float64 inputs, so it is exact where float64 closed
-    forms cancel. Error per input: ``max |fn - ref| / max(1, max |ref|)``; ``tol`` is a float or
-    a dict label -> float. ``name`` says what ``fn`` is (default: its qualified name).
+    forms cancel. Error per input: ``max |fn - ref| / max(1, max |ref|)``. ``tol`` is a float, a
+    dict label -> float, or a callable taking a case's arrays and returning one tolerance per
+    input (for a tolerance that follows the condition number). ``name`` says what ``fn`` is.
     """
     F = _formula(f)
     E = _matrix(expr, "expr")
     flat, shapes = _flat_args(args)
     ref_fn = sp.lambdify(flat, list(E), modules="mpmath")
-    per_case, worst, worst_tol, passed = {}, 0.0, None, True
-    total = 0
+    per_case, passed, total = {}, True, 0
+    worst = (-1.0, 0.0, None)  # (error / tolerance, error, tolerance)
     for label, arrays in cases.items():
         values, n = _input_values(arrays, shapes, label)
-        out = np.asarray(fn(*[np.asarray(a, dtype=np.float64) for a in arrays]), dtype=np.float64)
+        arrays = [np.asarray(a, dtype=np.float64) for a in arrays]
+        out = np.asarray(fn(*arrays), dtype=np.float64)
         if out.size != n * len(E):
             raise ValueError(f"case {label!r}: fn returned shape {out.shape}, expected {n} x {E.shape}")
         out = out.reshape(n, len(E))
@@ -471,18 +497,27 @@ def agree(f, expr, args, fn, cases, *, tol=1e-12, dps=40, what=None, name=None):
                 ref = ref_fn(*[mpmath.mpf(float(v)) for v in values[i]])
                 scale = max([mpmath.mpf(1)] + [abs(r) for r in ref])
                 errs[i] = float(max(abs(mpmath.mpf(float(o)) - r) for o, r in zip(out[i], ref)) / scale)
-        t = tol[label] if isinstance(tol, dict) else tol
-        per_case[label] = {"max_error": float(errs.max()), "tolerance": t, "n": n}
-        passed = passed and bool(errs.max() <= t) and bool(np.all(np.isfinite(out)))
+        if callable(tol):
+            tols = np.broadcast_to(np.asarray(tol(*arrays), dtype=np.float64), (n,))
+        else:
+            tols = np.full(n, float(tol[label] if isinstance(tol, dict) else tol))
+        # error / tolerance, with a zero tolerance demanding an exact result
+        ratio = np.where(tols > 0, errs / np.where(tols > 0, tols, 1.0), np.inf)
+        ratio = np.where(errs == 0, 0.0, ratio)
+        ratio = np.where(np.isfinite(errs), ratio, np.inf)
+        i = int(np.argmax(ratio))
+        per_case[label] = {"max_error": float(errs.max()), "tolerance": float(tols[i]), "n": n,
+                           "worst_ratio": float(ratio[i])}
+        passed = passed and bool(ratio.max() <= 1.0) and bool(np.all(np.isfinite(out)))
         total += n
-        if errs.max() / t >= (worst / worst_tol if worst_tol else -1):
-            worst, worst_tol = float(errs.max()), t
+        if ratio[i] > worst[0]:
+            worst = (float(ratio[i]), float(errs[i]), float(tols[i]))
     if name is None:
         name = f"{getattr(fn, '__module__', '')}.{getattr(fn, '__qualname__', 'fn')}".lstrip(".")
     parts = "; ".join(f"{k}: {_fmt(v['max_error'])}" for k, v in per_case.items())
     how = (f"{name} against the formula evaluated with mpmath ({dps} digits) at {total} inputs "
            f"in {len(per_case)} groups, errors relative to max(1, |ref|) — {parts}")
-    return _finish(Verdict(F, "agreement", "numeric", what or F.name, how, worst, worst_tol,
+    return _finish(Verdict(F, "agreement", "numeric", what or F.name, how, worst[1], worst[2],
                            passed, {"cases": per_case}))
 
 

@@ -13,7 +13,7 @@ Table 8.
 
 import sympy as sp
 
-from .base import as_square, as_vector, norm
+from .base import as_square, as_vector, inverse, norm
 
 __all__ = [
     "hat", "skew", "vee", "exp_series", "exp_axis_angle", "rodrigues", "rodrigues_vector",
@@ -109,7 +109,7 @@ def small_angle(a):
 def from_cayley(c):
     """Cayley transform ``R = (I + C)(I - C)^-1`` with ``C = skew(c)`` (Taylor, Cayley slide)."""
     C = hat(c)
-    return (_I3 + C) * (_I3 - C).inv()
+    return (_I3 + C) * inverse(_I3 - C)
 
 
 def from_cayley_closed(c):
@@ -122,7 +122,7 @@ def from_cayley_closed(c):
 def to_cayley(R):
     """Inverse Cayley transform ``vee((R - I)(I + R)^-1)`` (Taylor, Cayley slide)."""
     R = as_square(R, 3, "R")
-    return vee((R - _I3) * (_I3 + R).inv())
+    return vee((R - _I3) * inverse(_I3 + R))
 
 
 def to_cayley_closed(R):

@@ -56,6 +56,11 @@ def axes3d(ax=None, figsize=(5.0, 5.0), ortho=True, labels=("x", "y", "z"), titl
     _require_3d(ax, "axes3d")
     if ortho:
         ax.set_proj_type("ortho")
+    from matplotlib.ticker import MaxNLocator
+
+    # A 3-d axes' default ticks crowd into each other once the box is small.
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+        axis.set_major_locator(MaxNLocator(5))
     if labels:
         ax.set_xlabel(labels[0])
         ax.set_ylabel(labels[1])

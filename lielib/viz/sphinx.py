@@ -1,8 +1,8 @@
 """Sphinx extension: the book's meshcat scenes load the one viewer the book ships.
 
-Listed in ``_config.yml`` (``sphinx: extra_extensions``). At set-up it sets
-``LIELIB_SCENE_VIEWER`` in the build's environment, which the notebook kernels myst-nb starts
-inherit, so that :class:`lielib.viz.Scene` emits frames that load ``_static/meshcat/main.min.js``
+Listed in ``_config.yml`` (``sphinx: extra_extensions``). For the length of the build it sets
+``LIELIB_SCENE_VIEWER`` in the environment, which the notebook kernels myst-nb starts inherit,
+so that :class:`lielib.viz.Scene` emits frames that load ``_static/meshcat/main.min.js``
 instead of inlining the viewer. While writing the pages it checks that every page with a scene
 will find the viewer (``make assets`` copies it into ``book/_assets/meshcat/``) and that no
 scene inlines it (an output cached from a run outside the book build).
@@ -37,6 +37,16 @@ def _check_scenes(app, pagename, templatename, context, doctree):
 
 
 def setup(app):
-    os.environ.setdefault(VIEWER_ENV, BOOK_VIEWER)
+    previous = os.environ.get(VIEWER_ENV)
+    os.environ[VIEWER_ENV] = BOOK_VIEWER
+
+    def restore(app, exc):
+        # A build run inside another process (the test suite) leaves its environment as it was.
+        if previous is None:
+            os.environ.pop(VIEWER_ENV, None)
+        else:
+            os.environ[VIEWER_ENV] = previous
+
     app.connect("html-page-context", _check_scenes)
+    app.connect("build-finished", restore)
     return {"parallel_read_safe": True, "parallel_write_safe": True}

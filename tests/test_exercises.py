@@ -1,0 +1,311 @@
+"""The exercises: release, leak-proof student copies, book pages, and grading with otter-grader.
+
+Mass checks run the autograders' own test files in this process (every master scores full marks,
+every blank student copy scores zero); the typical wrong submissions in tests/submissions/class,
+one or more per exercise, run end to end through `otter run` in `tools.exercises.grade`, together
+with one master and one blank copy, and must score what tests/submissions/expected.json says,
+with the feedback it lists.
+"""
+
+import csv
+import json
+import re
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tools import exercises
+
+ROOT = Path(__file__).resolve().parents[1]
+SUBMISSIONS = ROOT / "tests" / "submissions"
+MASTERS = [m.stem for m in exercises.masters()]
+
+
+@pytest.fixture(scope="session")
+def release(tmp_path_factory):
+    """A fresh student release and fresh book pages, built from the masters."""
+    out = tmp_path_factory.mktemp("release")
+    pages = out / "pages"
+    manifest = exercises.release(out, pages, quiet=True)
+    return out, pages, manifest
+
+
+@pytest.fixture
+def kinecheck():
+    sys.path.insert(0, str(ROOT / "exercises"))
+    sys.modules.pop("kinecheck", None)
+    import kinecheck
+    yield kinecheck
+    sys.path.remove(str(ROOT / "exercises"))
+    sys.modules.pop("kinecheck", None)
+
+
+# ---------------------------------------------------------------------------------------------
+# The release
+
+
+def test_at_least_twelve_exercises_each_with_public_and_hidden_tests(release):
+    _, _, manifest = release
+    assert len(manifest) >= 12 and set(manifest) == set(MASTERS)
+    for name, info in manifest.items():
+        assert info["questions"], name
+        for q, qi in info["questions"].items():
+            assert qi["public_cases"] >= 1 and qi["hidden_cases"] >= 1, (name, q)
+            assert qi["points"] > 0, (name, q)
+
+
+def test_no_solution_or_hidden_test_reaches_a_student_file(release):
+    out, pages, _ = release
+    secrets = exercises.secret_lines()
+    for name in MASTERS:  # the scan has something to look for in every master
+        assert sum(m == name for m in secrets.values()) >= 3, name
+    assert exercises.find_leaks(out, pages) == []
+    # The committed book pages too.
+    assert exercises.find_leaks(out, ROOT / "book" / "exercises") == []
+
+
+def test_the_leak_scan_catches_a_leak(release, tmp_path):
+    out, _, _ = release
+    copy = tmp_path / "release"
+    shutil.copytree(out / "student", copy / "student")
+    line, master = next(iter(exercises.secret_lines().items()))
+    nb_path = copy / "student" / master / f"{master}.ipynb"
+    nb = json.loads(nb_path.read_text())
+    cell = next(c for c in nb["cells"] if c["cell_type"] == "code")
+    cell["source"] = "".join(cell["source"]) + "\n    " + line + "\n"
+    nb_path.write_text(json.dumps(nb))
+    leaks = exercises.find_leaks(copy)
+    assert any(line in leak for leak in leaks), leaks
+
+
+def test_student_notebooks_hold_public_tests_only(release):
+    out, _, manifest = release
+    for name in MASTERS:
+        nb = json.loads((out / "student" / name / f"{name}.ipynb").read_text())
+        tests = nb["metadata"]["otter"]["tests"]
+        assert set(tests) == set(manifest[name]["questions"])
+        for q, text in tests.items():
+            assert "hidden=False" in text and "hidden=True" not in text, (name, q)
+        answers = [c for c in nb["cells"] if "otter_answer_cell" in c["metadata"].get("tags", [])]
+        assert answers and all("...\n" in "".join(c["source"]) + "\n" for c in answers), name
+        assert (out / "student" / name / "kinecheck.py").exists()
+
+
+def test_book_pages_are_up_to_date_with_the_masters(release):
+    _, pages, _ = release
+    committed = ROOT / "book" / "exercises"
+    fresh = sorted(p.name for p in pages.glob("ex*.md"))
+    assert fresh == sorted(p.name for p in committed.glob("ex*.md")), "run `make exercises`"
+    for name in fresh:
+        assert (pages / name).read_text() == (committed / name).read_text(), (
+            f"book/exercises/{name} is out of date: run `make exercises`")
+    index = (committed / "index.md").read_text()
+    for name in MASTERS:
+        assert f"{{doc}}`{name}`" in index, f"the exercises index does not list {name}"
+
+
+# ---------------------------------------------------------------------------------------------
+# Mass checks, in this process
+
+
+@pytest.mark.parametrize("name", MASTERS)
+def test_master_scores_full_marks(release, tmp_path, name):
+    out, _, manifest = release
+    results = exercises.grade_in_process(out / "solutions" / f"{name}.ipynb",
+                                         out / "autograder" / f"{name}.zip", tmp_path)
+    assert set(results) == set(manifest[name]["questions"])
+    for q, (score, possible, summary) in results.items():
+        assert score == possible > 0, f"{name} {q}:\n{summary}"
+
+
+@pytest.mark.parametrize("name", MASTERS)
+def test_blank_student_copy_scores_zero_and_says_why(release, tmp_path, name):
+    out, _, manifest = release
+    results = exercises.grade_in_process(out / "student" / name / f"{name}.ipynb",
+                                         out / "autograder" / f"{name}.zip", tmp_path)
+    assert set(results) == set(manifest[name]["questions"])
+    for q, (score, possible, summary) in results.items():
+        assert score == 0 and possible > 0, f"{name} {q}"
+        assert "contain `...`" in summary, f"{name} {q}: {summary}"
+
+
+# ---------------------------------------------------------------------------------------------
+# The checks themselves, on typical mistakes (fast, no notebook)
+
+
+def _wrong_answers(kc):
+    from lielib import se3, so3, uncertainty
+    hat = so3.hat
+
+    def chain_with_R(L, r, theta, a, e):
+        alpha, eps = np.zeros(3), np.zeros(3)
+        for k in range(3):
+            F = kc.link(L[k], r[k], theta[k])
+            R, p = F[:3, :3], F[:3, 3]
+            alpha, eps = R @ alpha + a[k], R @ (eps + np.cross(alpha, p)) + e[k]
+        return alpha, eps
+
+    def chain_with_Ad_F(links, xis):
+        xi = np.zeros(6)
+        for F, d in zip(links, xis):
+            xi = se3.adjoint(F) @ xi + d
+        return xi
+
+    def pivot_sign(Rs, ps):
+        A = np.hstack([np.vstack(Rs), np.tile(-np.eye(3), (len(Rs), 1))])
+        x = np.linalg.lstsq(A, np.ravel(ps), rcond=None)[0]
+        return x[:3], x[3:]
+
+    def frame_error_no_lever(F1, F2, a1, e1, a2, e2):
+        R2 = F2[:3, :3]
+        return R2.T @ a1 + a2, e2 + R2.T @ e1
+
+    return [
+        ("skew", lambda a: np.cross(a, np.eye(3)), "transpose of skew(a)"),
+        ("skew", lambda a: hat(a), "calls lielib.so3.hat"),  # through a closure
+        ("skew", lambda a, h=so3.hat: h(a), "calls lielib.so3.hat"),  # through a default
+        ("composition_second_order", lambda a, b: a + b, "second-order term is missing"),
+        ("linearity_angle", lambda u, v, tol: np.degrees(np.sqrt(2 * tol / np.linalg.norm(
+            np.cross(u, v)))), "in degrees"),
+        ("frame_composition_error", frame_error_no_lever, "term in alpha1 is missing"),
+        ("chain_error_3link", chain_with_R, "with R_{k-1,k} where R_{k-1,k}^T"),
+        ("tool_error", lambda G, E, H, xB, xG, xE: xE + xB, "common tracker error"),
+        ("chain_error", chain_with_Ad_F, "with Ad(F) where Ad(F^-1) belongs"),
+        ("inverse_covariance", lambda T, S: uncertainty.inverse(T, S)[1],
+         "calls lielib.uncertainty.inverse"),
+        ("inverse_covariance", lambda T, S: (lambda A: A @ S @ A.T)(se3.adjoint(se3.inverse(T))),
+         "covariance for left perturbations"),
+        ("pivot_calibration", pivot_sign, "the sign of p_k is wrong"),
+        ("planar_tip", lambda L, th: np.array([L @ np.cos(np.cumsum(np.radians(th))),
+                                               L @ np.sin(np.cumsum(np.radians(th))), 0.0]),
+         "already in radians"),
+        ("point_error_matrix", lambda F, b: np.zeros((3, 6)), "has shape (3, 6); expected (3, 9)"),
+        ("skew", lambda a: np.full((3, 3), np.nan), "contains NaN"),
+        ("skew", lambda a: 1 / 0, "raised ZeroDivisionError"),
+        ("skew", lambda a: None, "has no `return` yet"),
+        ("frame_composition_error", lambda *a: np.zeros(6), "must return a tuple"),
+        ("skew", lambda a: print("x" * 300_000), "printed 0.30 MB"),
+    ]
+
+
+def test_the_checks_name_typical_mistakes(kinecheck):
+    for name, wrong, expected in _wrong_answers(kinecheck):
+        with pytest.raises(AssertionError) as info:
+            kinecheck.check(name, wrong, seeds=range(2))
+        assert expected in str(info.value), (name, str(info.value))
+
+
+def test_the_checks_stop_an_endless_loop(kinecheck, monkeypatch):
+    monkeypatch.setattr(kinecheck, "TIME_LIMIT", 0.5)
+
+    def loops(a):
+        while True:
+            try:
+                pass
+            except Exception:  # a student's catch-all must not swallow the time limit
+                pass
+
+    start = time.monotonic()
+    with pytest.raises(AssertionError, match="did not finish within the time limit"):
+        kinecheck.check("skew", loops, seeds=range(2))
+    with pytest.raises(AssertionError, match="not run again"):
+        kinecheck.check("skew", loops, seeds=range(2))
+    assert time.monotonic() - start < 5
+
+
+def test_the_checks_accept_correct_answers_written_differently(kinecheck):
+    """A right answer passes however it is computed: here the columns a x e_i of skew(a)."""
+    kinecheck.check("skew", lambda a: np.cross(a, np.eye(3)).T, seeds=range(3), edge=False)
+    kinecheck.check("skew", lambda a: np.cross(a, np.eye(3)).T, seeds=range(3), edge=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# End to end through `otter run`
+
+
+@pytest.fixture(scope="session")
+def graded(release, tmp_path_factory):
+    """Grade the typical wrong submissions, one master and one blank copy with `otter run`."""
+    out, _, _ = release
+    folder = tmp_path_factory.mktemp("submissions")
+    shutil.copytree(SUBMISSIONS / "class", folder, dirs_exist_ok=True)
+    (folder / "solution_key").mkdir()
+    shutil.copy(out / "solutions" / "ex04_three_link_chain.ipynb", folder / "solution_key")
+    (folder / "blank").mkdir()
+    shutil.copy(out / "student" / "ex13_first_order_breakdown" /
+                "ex13_first_order_breakdown.ipynb", folder / "blank")
+    (folder / "stray").mkdir()
+    (folder / "stray" / "notes.txt").write_text("not an exercise")
+    grades = tmp_path_factory.mktemp("grades")
+    mp = pytest.MonkeyPatch()
+    # Short limits, so that the endless loops cost seconds; the graded kernels inherit them.
+    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "8")
+    import contextlib
+    import io
+    log = io.StringIO()
+    start = time.monotonic()
+    try:
+        with contextlib.redirect_stdout(log):
+            rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=10.0)
+    finally:
+        mp.undo()
+    return {"rows": rows, "grades": grades, "log": log.getvalue(),
+            "seconds": time.monotonic() - start, "count": sum(
+                1 for p in folder.rglob("*") if p.is_file())}
+
+
+def _expected():
+    return json.loads((SUBMISSIONS / "expected.json").read_text())
+
+
+@pytest.mark.slow
+def test_every_exercise_is_graded_end_to_end(graded):
+    expected = _expected()
+    exercised = {key.split("/")[1] for key in expected}
+    assert exercised >= set(MASTERS), f"no end-to-end submission for {set(MASTERS) - exercised}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key", sorted(_expected()))
+def test_submission_scores_what_is_expected_with_its_feedback(graded, key):
+    expected = _expected()[key]
+    student, exercise = key.split("/")
+    result = json.loads((graded["grades"] / student / f"{exercise}.json").read_text())
+    assert result["exercise"] == exercise and result["student"] == student
+    for q, (score, phrases) in expected["questions"].items():
+        got = result["questions"][q]
+        assert got["score"] == score, f"{key} {q}: {got['score']} != {score}\n{got['feedback']}"
+        for phrase in phrases:
+            assert phrase in got["feedback"], f"{key} {q}: {phrase!r} not in\n{got['feedback']}"
+    assert result["score"] == sum(s for s, _ in expected["questions"].values())
+
+
+@pytest.mark.slow
+def test_summary_progress_and_stray_files(graded, release):
+    _, _, manifest = release
+    grades = graded["grades"]
+    with open(grades / "summary.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    assert rows[0] == ["student", "exercise", "score", "maximum"]
+    table = {(r[0], r[1]): (float(r[2]), float(r[3])) for r in rows[1:]}
+    assert len(table) == graded["count"]
+    for key, exp in _expected().items():
+        student, exercise = key.split("/")
+        score = sum(s for s, _ in exp["questions"].values())
+        assert table[(student, exercise)] == (score, manifest[exercise]["maximum"]), key
+    assert table[("solution_key", "ex04_three_link_chain")] == (6.0, 6.0)
+    assert table[("blank", "ex13_first_order_breakdown")] == (0.0, 6.0)
+    assert table[("stray", "unknown")] == (0.0, 0.0)
+    lines = [ln for ln in graded["log"].splitlines() if re.match(r"\[\s*\d+/\d+\]", ln)]
+    assert len(lines) == graded["count"], graded["log"]
+    assert "no exercise recognised" in graded["log"]
+    print(f"graded {graded['count']} submissions end to end in {graded['seconds']:.0f} s")
+
+
+def test_grade_needs_a_release(tmp_path):
+    with pytest.raises(SystemExit, match="make exercises"):
+        exercises.grade(tmp_path, tmp_path / "out", tmp_path / "no-release", quiet=True)
