@@ -27,7 +27,7 @@ import sys
 import threading
 import time
 import traceback
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -227,7 +227,7 @@ def _student_line(e):
 class Part:
     """One returned array: its name in messages, its shape, and named blocks to diagnose."""
     name: str
-    shape: tuple
+    shape: tuple  # None for a size that depends on the case: it is taken from the reference
     blocks: tuple = ()  # (label, row slice, column slice)
     allow_inf: bool = False
 
@@ -326,7 +326,7 @@ def diagnose(got, want, parts, variants, tol):
     for label, value in variants.items():
         if value is not None and any(v is not None for v in value) and _all_close(
                 got, value, tol):
-            return head + _sentence(label)
+            return head + label
     hints = []
     for g, w, p in zip(got, want, parts):
         if _close(g, w, tol):
@@ -344,13 +344,8 @@ def diagnose(got, want, parts, variants, tol):
             hints.append((f"in {name}, {block}" if block else f"{name} is off")
                          + f" (largest error {err:.3g})")
     if len(parts) == 2 and parts[0].shape == parts[1].shape and _all_close(got, want[::-1], tol):
-        return head + f"The two results are swapped: return ({parts[0].name}, {parts[1].name})"
-    return head + _sentence("; ".join(hints))
-
-
-def _sentence(text):
-    # Messages continue after a colon, where a name like eps3 must keep its case.
-    return text
+        return head + f"the two results are swapped: return ({parts[0].name}, {parts[1].name})"
+    return head + "; ".join(hints)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -415,7 +410,7 @@ def check(name, fn, seeds, mistakes=None, edge=False):
             problem = q.verify(got, *args)
             if problem:
                 found = _match(got, mistakes, args, q, name)
-                raise AssertionError(where + _sentence(found or problem))
+                raise AssertionError(where + (found or problem))
             continue
         want = tuple(np.asarray(w, float) for w in q.reference(*args))
         # Sizes that depend on the case (None in the question) come from the reference.
@@ -428,8 +423,7 @@ def check(name, fn, seeds, mistakes=None, edge=False):
             continue
         variants = dict(q.variants(*args)) if q.variants else {}
         found = _match(got, mistakes, args, q, name)
-        raise AssertionError(where + (_sentence(found) if found else
-                                      diagnose(got, want, parts, variants, q.tol)))
+        raise AssertionError(where + (found or diagnose(got, want, parts, variants, q.tol)))
     if not q.extra_first:
         extra()
 
@@ -916,7 +910,8 @@ question("chain_error_matrix",
          case=lambda rng, edge: (lambda d, a: (d, (a[0],)))(*_links_case(rng, edge)),
          reference=lambda links: (_links_matrix(links),),
          variants=_links_matrix_variants,
-         forbidden=lambda: [_uncertainty().chain, _uncertainty().jac_chain, _uncertainty().jac_compose])
+         forbidden=lambda: [_uncertainty().chain, _uncertainty().jac_chain,
+                            _uncertainty().jac_compose])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1279,7 +1274,8 @@ def _compose_cov(T1, S1, T2, S2, side="right"):
 
 
 def UNCERTAINTY_FORBIDDEN():
-    return [_uncertainty().compose, _uncertainty().chain, _uncertainty().jac_compose, _uncertainty().jac_chain]
+    u = _uncertainty()
+    return [u.compose, u.chain, u.jac_compose, u.jac_chain]
 
 question("compose_covariance", parts=(Part("", (6, 6)),), case=_pair_case,
          reference=_compose_cov,

@@ -12,15 +12,17 @@ one (see :func:`rotation_bound`), so the two never disagree on what they accept.
 The hot functions of so3, se3 and quaternion run through :func:`blocked`: the batch is cut into
 blocks of ``BLOCK`` elements, each block is copied into a "structure of arrays" (object entries
 first, batch last, contiguous: see :func:`soa`) so that every numpy call is one long loop over
-the batch, and the temporaries of a block stay in cache.
+the batch, and the temporaries of a block live in a :class:`Work` buffer that later blocks and
+calls reuse (fresh memory costs a page fault per 4 kB on first touch, more than the arithmetic).
 """
 
+import threading
 from math import prod
 
 import numpy as np
 
-#: Batch elements per block in :func:`blocked` (the temporaries of one block fit in cache).
-BLOCK = 8192
+#: Batch elements per block in :func:`blocked`.
+BLOCK = 16384
 
 
 def _finite(a):
@@ -86,26 +88,64 @@ def pose_exact(T, name="T", tol=1e-6):
     return T
 
 
-def soa(a, k, cyclic=None):
+def soa(a, k, ws, cyclic=None):
     """Copy of ``a`` (m, *obj), or (*obj) for an argument without batch dimension, as a
-    contiguous "structure of arrays" (*obj, m) (m = 1 for the latter): object entries first,
-    batch last, so that numpy loops run along the batch.
+    contiguous "structure of arrays" (*obj, m) (m = 1 for the latter) in ``ws`` (a
+    :class:`Work`): object entries first, batch last, so that numpy loops run along the batch.
 
     ``k`` is the number of object dimensions. With ``cyclic = i`` the rows i, i + 1 of the first
     object axis are repeated after its last row, so that for a 3-vector (or rows of a matrix)
     starting at row i the cyclic shifts ``v[j + 1]``, ``v[j + 2]`` are slices (cross products).
     """
-    batch = a.ndim > k
     obj = a.shape[a.ndim - k:]
-    extra = 0 if cyclic is None else 2
-    out = np.empty((obj[0] + extra,) + obj[1:] + (a.shape[0] if batch else 1,))
-    np.copyto(out[:obj[0]], np.moveaxis(a, 0, -1) if batch else a[..., None])
-    if extra:
+    rows = (obj[0] + (0 if cyclic is None else 2),) + obj[1:]
+    if a.ndim > k:
+        out = ws(*rows)
+        np.copyto(out[:obj[0]], a.transpose(_LAST[k]))
+    else:
+        out = np.empty(rows + (1,))
+        np.copyto(out[:obj[0]], a[..., None])
+    if cyclic is not None:
         out[obj[0]:] = out[cyclic:cyclic + 2]
     return out
 
 
-def rotation_bound(S, E):
+_LAST = {k: tuple(range(1, k + 1)) + (0,) for k in (1, 2)}   # batch axis 0 moved last
+
+
+def norm2(v, ws):
+    """Squared norms of the columns of ``v`` (3, m) (structure of arrays), in ``ws``."""
+    sq = np.multiply(v[:3], v[:3], out=ws(3))
+    out = np.add(sq[0], sq[1], out=ws())
+    out += sq[2]
+    return out
+
+
+def dot(u, v, ws):
+    """Dot products of the columns of ``u`` and ``v`` (3, m), in ``ws``."""
+    p = np.multiply(u[:3], v[:3], out=ws(3))
+    out = np.add(p[0], p[1], out=ws())
+    out += p[2]
+    return out
+
+
+def cyclic(v, ws):
+    """``v`` (3, m) extended to (5, m) by its first two rows, so that the cyclic shifts
+    ``v[i + 1]`` and ``v[i + 2]`` are the slices ``[1:4]`` and ``[2:5]`` (cross products)."""
+    out = ws(5)
+    np.copyto(out[:3], v[:3])
+    out[3:] = out[:2]
+    return out
+
+
+def cross(a, b, ws, out=None):
+    """``a x b`` of columns, ``a`` and ``b`` cyclic (5, m) (see :func:`cyclic`) -> (3, m)."""
+    out = np.multiply(a[1:4], b[2:5], out=ws(3) if out is None else out)
+    out -= np.multiply(a[2:5], b[1:4], out=ws(3))
+    return out
+
+
+def rotation_bound(S, E, ws):
     """Fast test of rotations in structure-of-arrays form.
 
     ``S`` is (5, k, m) with ``S[i, j] = R_ij`` for i < 3 and rows 3, 4 repeating rows 0, 1
@@ -115,7 +155,7 @@ def rotation_bound(S, E):
     ``c2 = c0 x c1 + d`` with ``|d_i| <= e``, so ``max |R^T R - I| <= 5.5 e + 7.5 e^2`` and
     ``|det R - 1| <= 3.8 e + 2.8 e^2``: ``e <= tol / 8`` implies the full test passes (tol <= 1).
     """
-    sq = np.square(S[:3, :2])                        # (3, 2, m): squares of c0 and c1
+    sq = np.multiply(S[:3, :2], S[:3, :2], out=ws(3, 2))        # squares of c0 and c1
     np.add(sq[0], sq[1], out=E[:2])
     E[:2] += sq[2]
     E[:2] -= 1.0
@@ -140,26 +180,27 @@ def fast_tol(tol):
     return tol / 8.0 if 0.0 < tol <= 1.0 else 0.0
 
 
-def rotation_accepts(S, tol):
+def rotation_accepts(S, tol, ws):
     """Fast test of the rotations in ``S`` (:func:`rotation_bound`) against ``tol``."""
-    return accepts(rotation_bound(S, np.empty((6,) + S.shape[2:])), fast_tol(tol))
+    return accepts(rotation_bound(S, ws(6), ws), fast_tol(tol))
 
 
-def pose_soa(T):
+def pose_soa(T, ws):
     """Structure of arrays (5, 4, m) of the first three rows of poses ``T`` (m, 4, 4) or (4, 4),
     rows 3, 4 repeating rows 0, 1 (as :func:`rotation_bound` wants them)."""
-    return soa(T[..., :3, :], 2, cyclic=0)
+    return soa(T[..., :3, :], 2, ws, cyclic=0)
 
 
-def pose_accepts(T, S, tol):
-    """Fast test of poses ``T`` (m, 4, 4) or (4, 4) with ``S = pose_soa(T)``: the rotation test
-    of :func:`rotation_bound`, the bottom row minus (0, 0, 0, 1) and ``0 (t_x + t_y + t_z)``
+def pose_accepts(T, S, tol, ws):
+    """Fast test of poses ``T`` (m, 4, 4) or (4, 4) with ``S = pose_soa(T, ws)``: the rotation
+    test of :func:`rotation_bound`, the bottom row minus (0, 0, 0, 1) and ``0 (t_x + t_y + t_z)``
     (NaN unless the translation is finite), all within ``fast_tol(tol)`` (stricter than the
     full test on the bottom row)."""
-    E = np.empty((11,) + S.shape[2:])
-    rotation_bound(S, E[:6])
-    np.subtract(np.moveaxis(T[..., 3, :], -1, 0) if T.ndim == 3 else T[3, :, None], _E4,
-                out=E[6:10])
+    if T.ndim == 2:
+        ws = Fresh(1)
+    E = ws(11)
+    rotation_bound(S, E[:6], ws)
+    np.subtract(T[:, 3, :].T if T.ndim == 3 else T[3, :, None], _E4, out=E[6:10])
     np.add(S[0, 3], S[1, 3], out=E[10])
     E[10] += S[2, 3]
     E[10] *= 0.0
@@ -172,27 +213,23 @@ _E4 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
 def rotation(R, name="R", tol=1e-6):
     """``R`` as a (..., 3, 3) array of rotation matrices, within ``tol`` of orthonormal, det +1."""
     R = np.asarray(R, dtype=np.float64)
-    if _fits(R, (3, 3)) and _all_blocks(lambda Rb: rotation_accepts(soa(Rb, 2, cyclic=0), tol),
-                                        R, (3, 3)):
-        return R
-    return rotation_exact(R, name, tol)
+
+    def kernel(Rb, out, check, ws):
+        return not check or rotation_accepts(soa(Rb, 2, ws, cyclic=0), tol, ws)
+
+    blocked(kernel, (R,), ((3, 3),), (), lambda: rotation_exact(R, name, tol))
+    return R
 
 
 def pose(T, name="T", tol=1e-6):
     """``T`` as a (..., 4, 4) array of rigid transforms: rotation block, bottom row (0, 0, 0, 1)."""
     T = np.asarray(T, dtype=np.float64)
-    if _fits(T, (4, 4)) and _all_blocks(lambda Tb: pose_accepts(Tb, pose_soa(Tb), tol), T, (4, 4)):
-        return T
-    return pose_exact(T, name, tol)
 
+    def kernel(Tb, out, check, ws):
+        return not check or pose_accepts(Tb, pose_soa(Tb, ws), tol, ws)
 
-def _all_blocks(test, a, trailing):
-    # True when `test` accepts every block of BLOCK batch elements of `a` (and `a` is not empty).
-    n = prod(a.shape[:a.ndim - len(trailing)])
-    if n == 0:
-        return False
-    flat = a.reshape((n,) + tuple(trailing))
-    return all(test(flat[s:s + BLOCK]) for s in range(0, n, BLOCK))
+    blocked(kernel, (T,), ((4, 4),), (), lambda: pose_exact(T, name, tol))
+    return T
 
 
 # ---------------------------------------------------------------------------------------------
@@ -240,45 +277,101 @@ def covariance(S, name, n, tol=1e-9):
 # Blocked evaluation
 
 
-def blocked(kernel, arrays, trailing, out_trailing, validate, finite=(), zeros=False):
+class _Arena(threading.local):
+    def __init__(self):
+        self.buf = np.empty(0)
+        self.top = 0
+
+
+_ARENA = _Arena()
+
+
+class Work:
+    """Temporaries of one block: ``ws(*rows)`` is a float64 array of shape ``rows + (m,)``
+    carved from a buffer of this thread that is reused by later blocks and calls.
+
+    Use as ``with Work(m) as ws: ...``; the arrays must not be used after the ``with`` block
+    (nested ``Work`` blocks are fine). The buffer grows to the largest need and is kept (a few
+    MB for ``BLOCK`` elements).
+    """
+
+    __slots__ = ("m", "start")
+
+    def __init__(self, m):
+        self.m = m
+
+    def __enter__(self):
+        self.start = _ARENA.top
+        return self
+
+    def __exit__(self, *exc):
+        _ARENA.top = self.start
+
+    def __call__(self, *rows):
+        shape = rows + (self.m,)
+        n = prod(shape)
+        a = _ARENA
+        if a.top + n > a.buf.size:
+            a.buf = np.empty(max(2 * a.buf.size, a.top + n, 1 << 16))
+        out = a.buf[a.top:a.top + n].reshape(shape)
+        a.top += n
+        return out
+
+
+class Fresh:
+    """The interface of :class:`Work` with newly allocated arrays: ``Fresh(shape)(*rows)`` is
+    ``np.empty(rows + shape)`` (for the same formulas outside blocks)."""
+
+    __slots__ = ("shape",)
+
+    def __init__(self, shape):
+        self.shape = shape if isinstance(shape, tuple) else (shape,)
+
+    def __call__(self, *rows):
+        return np.empty(rows + self.shape)
+
+
+def blocked(kernel, arrays, trailing, out_trailing, validate, finite=()):
     """Evaluate ``kernel`` over the broadcast batch of ``arrays`` in blocks of ``BLOCK``.
 
     ``arrays`` are float64 arrays with object shapes ``trailing``; the result has shape
-    ``batch + out_trailing``. ``kernel(*blocks, out, check)`` gets each argument either as a
-    block (m, *obj) or, when the argument has no batch elements of its own, whole (*obj),
-    writes ``out`` (m, *out_trailing) and returns True; with ``check`` set it may instead
-    return False when its fast test does not accept the block. Then ``validate()``, the full
-    validation of all arguments in order, runs once: it raises on bad input, and otherwise the
-    remaining blocks are computed with ``check`` unset. ``validate()`` also runs first when a
-    shape is wrong or an argument listed in ``finite`` (indices) has NaN or inf entries.
-    ``zeros``: start from a zero-filled result instead of an uninitialized one.
+    ``batch + out_trailing``. ``kernel(*blocks, out, check, ws)`` gets each argument either as a
+    block (m, *obj) or, when the argument has no batch elements of its own, whole (*obj), and a
+    :class:`Work` ``ws`` for its temporaries; it writes ``out`` (m, *out_trailing) and returns
+    True, or, with ``check`` set, may return False when its fast test does not accept the
+    block. Then ``validate()``, the full validation of all arguments in order, runs once: it
+    raises on bad input, and otherwise the remaining blocks are computed with ``check`` unset.
+    ``validate()`` also runs first when a shape is wrong or an argument listed in ``finite``
+    (indices) has NaN or inf entries, and for an empty batch.
     """
     if not all(_fits(a, t) for a, t in zip(arrays, trailing)) or not all(
             _finite(arrays[i]) for i in finite):
         validate()
     batches = [a.shape[:a.ndim - len(t)] for a, t in zip(arrays, trailing)]
-    batch = np.broadcast_shapes(*batches)
-    out = (np.zeros if zeros else np.empty)(batch + tuple(out_trailing))
+    batch = batches[0] if len(batches) == 1 else np.broadcast_shapes(*batches)
+    out = np.empty(batch + out_trailing)
     n = prod(batch)
     if n == 0:
         validate()
         return out
-    flat = []
+    flat, whole = [], []
     for a, b, t in zip(arrays, batches, trailing):
-        if b == batch:
-            flat.append(a.reshape((n,) + tuple(t)))
-        elif prod(b) == 1:
+        whole.append(b != batch and prod(b) == 1)
+        if whole[-1]:
             flat.append(a.reshape(t))
         else:
-            flat.append(np.broadcast_to(a, batch + tuple(t)).reshape((n,) + tuple(t)))
-    whole = [a.ndim == len(t) for a, t in zip(flat, trailing)]
-    of = out.reshape((n,) + tuple(out_trailing))
+            flat.append(np.broadcast_to(a, batch + t).reshape((n,) + t) if b != batch
+                        else a.reshape((n,) + t))
+    of = out.reshape((n,) + out_trailing)
     check = True
     for s in range(0, n, BLOCK):
-        block = slice(s, s + BLOCK)
-        args = [a if w else a[block] for a, w in zip(flat, whole)]
-        if not kernel(*args, out=of[block], check=check):
+        e = min(s + BLOCK, n)
+        args = [a if w else a[s:e] for a, w in zip(flat, whole)]
+        with Work(e - s) as ws:
+            ok = kernel(*args, out=of[s:e], check=check, ws=ws)
+        if not ok:
             validate()
             check = False
-            kernel(*args, out=of[block], check=False)
+            with Work(e - s) as ws:
+                kernel(*args, out=of[s:e], check=False, ws=ws)
     return out

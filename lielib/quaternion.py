@@ -176,20 +176,38 @@ def log(q):
 def rotate(q, v):
     """Rotate ``v`` (..., 3) by the unit quaternion ``q``: the vector part of ``q (0, v) q*``.
 
-    Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250).
+    Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250); the
+    last two terms are divided by ``|q|^2``, which makes ``q`` unit to rounding.
     """
-    q = _unit(q)
-    v = _check.array(v, "v", (3,))
-    w, u = q[..., :1], q[..., 1:]
-    uv = _cross(u, v)
-    return v + 2.0 * (w * uv + _cross(u, uv))
+    q = np.asarray(q, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+
+    def validate():
+        _unit(q)
+        _check.array(v, "v", (3,))
+
+    return _check.blocked(_rotate_block, (q, v), ((4,), (3,)), (3,), validate, finite=(1,))
 
 
-def _cross(a, b):
-    # np.cross costs several times more than this for batches of 3-vectors
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx], axis=-1)
+def _rotate_block(q, v, out, check, ws):
+    Q = _check.soa(q, 1, ws, cyclic=1)        # rows w, x, y, z, x, y: u = Q[1:6] is cyclic
+    V = _check.soa(v, 1, ws, cyclic=0)
+    sq = np.multiply(Q[:4], Q[:4], out=ws(4))
+    n2 = np.add(sq[0], sq[1], out=sq[0])
+    n2 += sq[2]
+    n2 += sq[3]                               # |q|^2
+    if check:
+        lo, hi = _check.unit_bounds()
+        if not (n2.min() >= lo and n2.max() <= hi):    # not unit, or NaN, or inf
+            return False
+    uv = ws(5)                                # u x v, cyclic
+    _check.cross(Q[1:6], V, ws, out=uv[:3])
+    uv[3:] = uv[:2]
+    res = _check.cross(Q[1:6], uv, ws)        # u x (u x v)
+    res += np.multiply(Q[0], uv[:3], out=ws(3))
+    res *= np.divide(2.0, n2, out=n2)
+    np.add(V[:3], res, out=out.T)
+    return True
 
 
 def left_matrix(q):

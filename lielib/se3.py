@@ -15,6 +15,11 @@ Conventions (the book's conventions page states them all):
 Sources: E. Gallo (2022), sections 6.3-6.4 (homogeneous matrix, exp, log), 6.8 (plus/minus),
 6.11 (adjoint) and 6.13 with eq. (441) and Table 16 (Jacobians, Barfoot's Q matrix) --
 ``seeds/002_16dc2a4a14007e59.txt``.
+
+Speed. ``exp``, ``log``, ``compose`` and ``act`` run block by block on a "structure of arrays"
+copy of the batch (see :mod:`lielib._check`), with the SO(3) formulas of :mod:`lielib.so3` on
+columns and the translation parts as cross products (``J v = v + b phi x v + c phi x (phi x v)``
+instead of a matrix product).
 """
 
 from fractions import Fraction
@@ -45,9 +50,8 @@ _Q3 = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in 
 
 
 def _coefficient(theta, coeffs, closed_form):
-    small = theta < SERIES_BELOW_Q
-    safe = np.where(small, 1.0, theta)
-    return np.where(small, so3._series(theta * theta, coeffs), closed_form(safe))
+    return so3._coefficient(theta, coeffs, lambda t, out: np.copyto(out, closed_form(t)) or out,
+                            below=SERIES_BELOW_Q)
 
 
 def _split(xi, name="xi"):
@@ -92,12 +96,41 @@ def exp(xi):
     which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there.
     (..., 6) -> (..., 4, 4).
     """
-    xi, rho, phi = _split(xi)
-    T = np.zeros(xi.shape[:-1] + (4, 4))
-    T[..., :3, :3] = so3.exp(phi)
-    T[..., :3, 3] = (so3.jac_left(phi) @ rho[..., None])[..., 0]
-    T[..., 3, 3] = 1.0
-    return T
+    xi = np.asarray(xi, dtype=np.float64)
+    return _check.blocked(_exp_block, (xi,), ((6,),), (4, 4),
+                          lambda: _check.array(xi, "xi", (6,)), finite=(0,))
+
+
+def _exp_block(xi, out, check, ws):
+    X = _check.soa(xi, 1, ws)
+    rho, phi = _check.cyclic(X[:3], ws), _check.cyclic(X[3:], ws)
+    theta2 = _check.norm2(phi, ws)
+    a, b = so3._rodrigues_coefficients(theta2, ws)
+    T = ws(4, 4)
+    T[:3, :3] = so3._exp_soa(phi, theta2, ws, (a, b)).reshape(T[:3, :3].shape)
+    c = so3._t_minus_sin_over(np.sqrt(theta2, out=ws()), a, ws)
+    _jl_times(phi, rho, b, c, ws, out=T[:3, 3])
+    T[3] = _E4
+    np.copyto(out, T.transpose(2, 0, 1))
+    return True
+
+
+_E4 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
+
+
+def _jl_times(phi, v, b, c, ws, out):
+    """``J_l(phi) v = v + b phi x v + c phi x (phi x v)`` on columns (``phi``, ``v`` cyclic,
+    see :func:`lielib._check.cyclic`); ``b, c = (1 - cos t)/t^2, (t - sin t)/t^3`` for ``J_l``,
+    ``-1/2, 1/t^2 - cot(t/2)/(2t)`` for its inverse (Gallo 2022, Table 8)."""
+    pv = ws(5)
+    _check.cross(phi, v, ws, out=pv[:3])
+    pv[3:] = pv[:2]
+    ppv = _check.cross(phi, pv, ws)
+    ppv *= c
+    np.multiply(pv[:3], b, out=out)
+    out += v[:3]
+    out += ppv
+    return out
 
 
 def log(T, tol=POSE_TOL):
@@ -107,10 +140,22 @@ def log(T, tol=POSE_TOL):
     solution and stays regular at pi. At angle pi the sign of ``phi`` follows
     :func:`lielib.so3.log` and ``rho`` is consistent with it. (..., 4, 4) -> (..., 6).
     """
-    T = _check.pose(T, "T", tol)
-    phi = so3.log(T[..., :3, :3], tol)
-    rho = (so3.jac_left_inv(phi) @ T[..., :3, 3:4])[..., 0]
-    return np.concatenate([rho, phi], axis=-1)
+    T = np.asarray(T, dtype=np.float64)
+
+    def block(Tb, out, check, ws):
+        S = _check.pose_soa(Tb, ws)
+        if check and not _check.pose_accepts(Tb, S, tol, ws):
+            return False
+        Y = ws(6)
+        phi = ws(5)
+        theta = so3._log_soa(S, ws, out=phi[:3])[1]
+        phi[3:] = phi[:2]
+        _jl_times(phi, S[:, 3], -0.5, so3._inv_cot_coefficient(theta, ws), ws, out=Y[:3])
+        Y[3:] = phi[:3]
+        np.copyto(out, Y.T)
+        return True
+
+    return _check.blocked(block, (T,), ((4, 4),), (6,), lambda: _check.pose_exact(T, "T", tol))
 
 
 def adjoint(T, tol=POSE_TOL):
@@ -207,7 +252,29 @@ def jac_right_inv(xi):
 
 def compose(T1, T2, tol=POSE_TOL):
     """``T1 T2`` (batched matrix product; leading dimensions broadcast)."""
-    return _check.pose(T1, "T1", tol) @ _check.pose(T2, "T2", tol)
+    T1 = np.asarray(T1, dtype=np.float64)
+    T2 = np.asarray(T2, dtype=np.float64)
+
+    def validate():
+        _check.pose_exact(T1, "T1", tol)
+        _check.pose_exact(T2, "T2", tol)
+
+    def block(A, B, out, check, ws):
+        SA, SB = _check.pose_soa(A, ws), _check.pose_soa(B, ws)
+        if check and not (_check.pose_accepts(A, SA, tol, ws)
+                          and _check.pose_accepts(B, SB, tol, ws)):
+            return False
+        P = ws(4, 4)                               # P[:3] = R_A [R_B | t_B] + [0 | t_A]
+        tmp = ws(3, 4)
+        np.multiply(SA[:3, 0, None], SB[0], out=P[:3])
+        for k in (1, 2):
+            P[:3] += np.multiply(SA[:3, k, None], SB[k], out=tmp)
+        P[:3, 3] += SA[:3, 3]
+        P[3] = _E4
+        np.copyto(out, P.transpose(2, 0, 1))
+        return True
+
+    return _check.blocked(block, (T1, T2), ((4, 4), (4, 4)), (4, 4), validate)
 
 
 def inverse(T, tol=POSE_TOL):
@@ -223,9 +290,26 @@ def inverse(T, tol=POSE_TOL):
 
 def act(T, p, tol=POSE_TOL):
     """Transform points: ``T . p = R p + t``; ``T`` (..., 4, 4) and ``p`` (..., 3) broadcast."""
-    T = _check.pose(T, "T", tol)
-    p = _check.array(p, "p", (3,))
-    return (T[..., :3, :3] @ p[..., None])[..., 0] + T[..., :3, 3]
+    T = np.asarray(T, dtype=np.float64)
+    p = np.asarray(p, dtype=np.float64)
+
+    def validate():
+        _check.pose_exact(T, "T", tol)
+        _check.array(p, "p", (3,))
+
+    def block(Tb, pb, out, check, ws):
+        S = _check.pose_soa(Tb, ws)
+        if check and not _check.pose_accepts(Tb, S, tol, ws):
+            return False
+        P = pb.T                                   # (3, m) view; each row read once
+        x = np.multiply(S[:3, 0], P[0], out=ws(3))
+        tmp = ws(3)
+        x += np.multiply(S[:3, 1], P[1], out=tmp)
+        x += np.multiply(S[:3, 2], P[2], out=tmp)
+        np.add(x, S[:3, 3], out=out.T)
+        return True
+
+    return _check.blocked(block, (T, p), ((4, 4), (3,)), (3,), validate, finite=(1,))
 
 
 def from_rt(R, t, tol=POSE_TOL):

@@ -83,35 +83,59 @@ _TAN_HALF_OVER = _coefficients(
     lambda k: (-1) ** k * 2 * (2 ** (2 * k + 2) - 1) * _B2N[k] / factorial(2 * k + 2), 12)
 
 
-def _series(theta2, coeffs):
-    """Horner evaluation of sum_k coeffs[k] theta2^k."""
-    out = np.full_like(theta2, coeffs[-1])
+def _series(theta2, coeffs, out=None):
+    """Horner evaluation of sum_k coeffs[k] theta2^k (into ``out`` when given)."""
+    if out is None:
+        out = np.empty_like(theta2)
+    out.fill(coeffs[-1])
     for c in coeffs[-2::-1]:
         out *= theta2
         out += c
     return out
 
 
-def _coefficient(theta, coeffs, closed_form, below=SERIES_BELOW):
-    # The closed form everywhere (at `below` for the small angles: no 0/0), then the series on
-    # the small angles only, so that a batch without small angles pays for one comparison.
-    out = np.asarray(closed_form(np.maximum(theta, below)))
-    small = theta < below
-    if small.any():
-        out[small] = _series(np.square(theta[small]), coeffs)
+def _work(ws, x):
+    # The Work of a block kernel, or fresh arrays shaped like x outside blocks.
+    return _check.Fresh(np.shape(x)) if ws is None else ws
+
+
+def _flags(ws, like):
+    # A boolean work array shaped like `like` (the batch shape of ws).
+    return ws().view(bool).reshape(-1)[:like.size].reshape(like.shape)
+
+
+def _coefficient(theta, coeffs, closed_form, ws=None, below=SERIES_BELOW):
+    """A coefficient from ``closed_form(t, out)`` (which writes into ``out`` and may overwrite
+    ``t``) for ``theta >= below`` and from its Taylor series ``coeffs`` in ``theta^2`` below.
+
+    The closed form runs on all angles (at ``below`` for the small ones: no 0/0) and the series
+    on the small ones only, so that a batch without small angles pays one comparison for it.
+    """
+    if np.ndim(theta) == 0:
+        return _coefficient(np.reshape(theta, 1), coeffs, closed_form, None, below)[0]
+    ws = _work(ws, theta)
+    t = np.maximum(theta, below, out=ws())
+    out = closed_form(t, ws())
+    small = np.less(theta, below, out=_flags(ws, theta))
+    k = np.count_nonzero(small)
+    if k:
+        t2 = np.compress(small.reshape(-1), theta.reshape(-1), out=t.reshape(-1)[:k])
+        t2 *= t2
+        out[small] = _series(t2, coeffs, out=ws().reshape(-1)[:k])
     return out
 
 
-def _rodrigues_coefficients(theta2):
+def _rodrigues_coefficients(theta2, ws=None):
     """``(sin t / t, (1 - cos t) / t^2)`` at ``t = sqrt(theta2)``, from ``tau = tan(t/2)``:
     ``sin t / t = 2 tau / (t (1 + tau^2))`` and ``(1 - cos t) / t^2 = (tau / t) (sin t / t)``.
     """
     if np.ndim(theta2) == 0:
         a, b = _rodrigues_coefficients(np.reshape(theta2, 1))
         return a[0], b[0]
-    t = np.sqrt(theta2)
+    ws = _work(ws, theta2)
+    t = np.sqrt(theta2, out=ws())
     np.maximum(t, TINY_ANGLE, out=t)
-    tau = np.multiply(t, 0.5)
+    tau = np.multiply(t, 0.5, out=ws())
     np.tan(tau, out=tau)
     k = np.divide(tau, t, out=t)                  # tan(t/2) / t
     a = np.multiply(tau, tau, out=tau)
@@ -121,43 +145,27 @@ def _rodrigues_coefficients(theta2):
     return a, np.multiply(k, a, out=k)
 
 
-def _t_minus_sin_over(theta, sin_over):
+def _t_minus_sin_over(theta, sin_over, ws=None):
     # (t - sin t)/t^3 = (1 - sin(t)/t)/t^2, with sin(t)/t at theta (from _rodrigues_coefficients).
-    return _coefficient(theta, _T_MINUS_SIN, lambda t: (1.0 - sin_over) / (t * t))
+    def closed(t, out):
+        np.subtract(1.0, sin_over, out=out)
+        out /= np.square(t, out=t)
+        return out
+    return _coefficient(theta, _T_MINUS_SIN, closed, ws)
 
 
-def _inv_cot_coefficient(theta):
-    # cot(t/2) = 1/tan(t/2): accurate up to and at pi, unlike (1 + cos t)/sin t.
-    return _coefficient(theta, _INV_COT, lambda t: (1.0 - 0.5 * t / np.tan(0.5 * t)) / (t * t))
-
-
-def _norm2(v):
-    """Squared norms of the columns of ``v`` (3, m)."""
-    sq = np.square(v[:3])
-    out = np.add(sq[0], sq[1], out=sq[0])
-    out += sq[2]
-    return out
-
-
-def _dot(u, v):
-    """Dot products of the columns of ``u`` and ``v`` (3, m)."""
-    p = u[:3] * v[:3]
-    out = np.add(p[0], p[1], out=p[0])
-    out += p[2]
-    return out
-
-
-def _cyclic(v):
-    """``v`` (3, ...) extended to (5, ...) by its first two rows, so that the cyclic shifts
-    ``v[i + 1]`` and ``v[i + 2]`` are the slices ``[1:4]`` and ``[2:5]``."""
-    return np.concatenate((v[:3], v[:2]))
-
-
-def _cross_soa(a, b, out=None):
-    """``a x b`` of columns, ``a`` and ``b`` cyclic (5, m) (see :func:`_cyclic`) -> (3, m)."""
-    out = np.multiply(a[1:4], b[2:5], out=out)
-    out -= a[2:5] * b[1:4]
-    return out
+def _inv_cot_coefficient(theta, ws=None):
+    # (1 - (t/2) cot(t/2))/t^2 with cot(t/2) = 1/tan(t/2): accurate up to and at pi, unlike
+    # (1 + cos t)/sin t.
+    def closed(t, out):
+        np.multiply(t, 0.5, out=out)
+        np.tan(out, out=out)
+        np.divide(t, out, out=out)                # t / tan(t/2)
+        np.multiply(out, -0.5, out=out)
+        out += 1.0
+        out /= np.square(t, out=t)
+        return out
+    return _coefficient(theta, _INV_COT, closed, ws)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -208,38 +216,40 @@ def exp(w):
     """
     w = np.asarray(w, dtype=np.float64)
 
-    def block(wb, out, check):
-        wT = wb.T                                    # (3, m) view: numpy loops along the batch
-        _exp_soa(wT, _norm2(wT), out=out.reshape(-1, 9).T)
+    def block(wb, out, check, ws):
+        W = _check.soa(wb, 1, ws)
+        theta2 = _check.norm2(W, ws)
+        if check and not np.isfinite(theta2.sum()):      # NaN or inf in w (or an overflow)
+            return False
+        np.copyto(out.reshape(-1, 9), _exp_soa(W, theta2, ws).T)
         return True
 
-    return _check.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)),
-                          finite=(0,))
+    return _check.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)))
 
 
-def _exp_soa(w, theta2, coefficients=None, out=None):
-    """Rodrigues' formula on columns: ``w`` (3, m) rotation vectors, ``theta2`` their squared
-    norms -> (9, m) with row ``3 i + j`` holding ``R_ij`` (written into ``out`` when given).
+def _exp_soa(w, theta2, ws, coefficients=None):
+    """Rodrigues' formula on columns: ``w`` (>= 3, m) rotation vectors (rows 0-2), ``theta2``
+    their squared norms -> (9, m) with row ``3 i + j`` holding ``R_ij``.
 
     Written as ``cos(t) I + ((1 - cos t)/t^2) w w^T + (sin t/t) hat(w)`` (``hat(w)^2 =
     w w^T - t^2 I``). ``coefficients``: ``_rodrigues_coefficients(theta2)`` when already known.
     """
-    a, b = _rodrigues_coefficients(theta2) if coefficients is None else coefficients
-    m = theta2.shape
-    if out is None:
-        out = np.empty((9,) + m)
-    M = np.multiply((b * w)[:, None], w[None, :]).reshape((9,) + m)   # b w_i w_j
-    cos = np.multiply(b, theta2)
+    a, b = _rodrigues_coefficients(theta2, ws) if coefficients is None else coefficients
+    w = w[:3]
+    R = ws(9)
+    bw = np.multiply(b, w, out=ws(3))
+    np.multiply(bw[:, None], w[None, :], out=R.reshape((3, 3) + R.shape[1:]))   # b w_i w_j
+    cos = np.multiply(b, theta2, out=bw[0])
     np.subtract(1.0, cos, out=cos)
-    np.add(M[0::4], cos, out=out[0::4])
-    aw = np.multiply(a, w, out=M[0::4])                               # a (x, y, z)
-    np.subtract(M[1], aw[2], out=out[1])                              # R01 = b x y - a z
-    np.add(M[2], aw[1], out=out[2])                                   # R02 = b x z + a y
-    np.add(M[3], aw[2], out=out[3])                                   # R10 = b x y + a z
-    np.subtract(M[5], aw[0], out=out[5])                              # R12 = b y z - a x
-    np.subtract(M[6], aw[1], out=out[6])                              # R20 = b x z - a y
-    np.add(M[7], aw[0], out=out[7])                                   # R21 = b y z + a x
-    return out
+    R[0::4] += cos
+    aw = np.multiply(a, w, out=bw)                                        # a (x, y, z)
+    R[1] -= aw[2]
+    R[2] += aw[1]
+    R[3] += aw[2]
+    R[5] -= aw[0]
+    R[6] -= aw[1]
+    R[7] += aw[0]
+    return R
 
 
 def log(R, tol=ROTATION_TOL):
@@ -260,54 +270,58 @@ def log(R, tol=ROTATION_TOL):
     """
     R = np.asarray(R, dtype=np.float64)
 
-    def block(Rb, out, check):
-        S = _check.soa(Rb, 2, cyclic=0)
-        if check and not _check.rotation_accepts(S, tol):
+    def block(Rb, out, check, ws):
+        S = _check.soa(Rb, 2, ws, cyclic=0)
+        if check and not _check.rotation_accepts(S, tol, ws):
             return False
-        _log_soa(S, out=out.T)
+        _log_soa(S, ws, out=out.T)
         return True
 
     return _check.blocked(block, (R,), ((3, 3),), (3,),
                           lambda: _check.rotation_exact(R, "R", tol))
 
 
-def _log_soa(S, out=None):
+def _log_soa(S, ws, out=None):
     """:func:`log` on columns: ``S`` (>= 3, >= 3, m) with ``S[i, j] = R_ij`` -> ``(w, theta)``,
     ``w`` (3, m) (written into ``out`` when given) and the angles ``theta`` (m,)."""
-    m = S.shape[2:]
-    a = np.empty((3,) + m)
+    a = ws(3)
     np.subtract(S[2, 1], S[1, 2], out=a[0])
     np.subtract(S[0, 2], S[2, 0], out=a[1])
     np.subtract(S[1, 0], S[0, 1], out=a[2])
     a *= 0.5                                                 # sin(theta) n
-    s = np.sqrt(_norm2(a))
-    c = S[0, 0] + S[1, 1]
+    s = _check.norm2(a, ws)
+    np.sqrt(s, out=s)
+    c = np.add(S[0, 0], S[1, 1], out=ws())
     c += S[2, 2]
     c -= 1.0
     c *= 0.5                                                 # cos(theta)
-    theta = np.arctan2(s, c)
+    theta = np.arctan2(s, c, out=ws())
 
     # Symmetric part minus cos(theta) I: (1 - cos theta) n n^T; its column j with the largest
     # diagonal entry (the first such, as argmax) is (1 - cos theta) n_j n with n_j^2 >= 1/3.
-    sym = np.add(S[:3, :3], S[:3, :3].swapaxes(0, 1))
+    sym = np.add(S[:3, :3], S[:3, :3].swapaxes(0, 1), out=ws(3, 3))
     sym *= 0.5
-    d = sym.reshape((9,) + m)[0::4]
+    d = sym.reshape((9,) + sym.shape[2:])[0::4]
     d -= c
-    first = (d[0] >= d[1]) & (d[0] >= d[2])
-    second = d[1] >= d[2]
-    col = np.where(first, sym[:, 0], np.where(second, sym[:, 1], sym[:, 2]))
+    first = np.greater_equal(d[0], d[1], out=_flags(ws, c))
+    first &= np.greater_equal(d[0], d[2], out=_flags(ws, c))
+    col = ws(3)
+    np.copyto(col, sym[:, 2])
+    np.copyto(col, sym[:, 1], where=np.greater_equal(d[1], d[2], out=_flags(ws, c)))
+    np.copyto(col, sym[:, 0], where=first)
     # In the cos < 0 branch |col| >= (1 - cos) / sqrt(3) > 0.57; elsewhere only guard 0/0.
-    scale = np.sqrt(_norm2(col))
+    scale = _check.norm2(col, ws)
+    np.sqrt(scale, out=scale)
     np.maximum(scale, 1e-300, out=scale)
     np.divide(theta, scale, out=scale)
-    scale[_dot(col, a) < 0.0] *= -1.0                                 # theta / |col|, signed: n . a >= 0
-    far = c < LOG_AXIS_FROM_SYMMETRIC_BELOW_COS
+    np.negative(scale, out=scale, where=np.less(_check.dot(col, a, ws), 0.0, out=_flags(ws, c)))
     # theta / sin(theta) = theta / |a| for cos >= 0 (no 0/0: theta = 0 where |a| = 0 there).
-    ratio = theta / np.maximum(s, 1e-300)
-    factor = np.where(far, scale, ratio)
-    vec = np.where(far, col, a)
-    w = np.multiply(vec, factor, out=out)
-    return w, theta
+    np.maximum(s, 1e-300, out=s)
+    ratio = np.divide(theta, s, out=s)
+    far = np.less(c, LOG_AXIS_FROM_SYMMETRIC_BELOW_COS, out=_flags(ws, c))
+    np.copyto(ratio, scale, where=far)
+    np.copyto(a, col, where=far)
+    return np.multiply(a, ratio, out=ws(3) if out is None else out), theta
 
 
 def adjoint(R, tol=ROTATION_TOL):
@@ -541,7 +555,8 @@ def to_cayley(R, tol=ROTATION_TOL, pi_tol=CAYLEY_PI_TOL):
         raise ValueError(
             f"R has a rotation angle within {pi_tol:g} of pi (max angle {np.max(theta):.17g}; "
             f"shape {np.shape(R)}): its Cayley vector tan(theta/2) n is infinite")
-    k = _coefficient(theta, _TAN_HALF_OVER, lambda t: np.tan(0.5 * t) / t, below=0.1)
+    k = _coefficient(theta, _TAN_HALF_OVER, lambda t, out: np.divide(np.tan(0.5 * t), t, out=out),
+                     below=0.1)
     return k[..., None] * w
 
 

@@ -1,4 +1,4 @@
-"""The gallery page: its figures and 3-d scenes show in a real browser, offline, viewer shipped once."""
+"""The gallery page: its figures and 3-d scenes show in a real browser, offline; one viewer."""
 
 import base64
 import html
@@ -164,9 +164,8 @@ def test_a_live_scene_inlines_its_viewer_and_draws(chromium, tmp_path, monkeypat
     """Outside a book build (a running notebook) the frame carries the viewer itself."""
     monkeypatch.delenv(sc.VIEWER_ENV, raising=False)
     page = tmp_path / "notebook.html"
-    page.write_text("<!DOCTYPE html><html><body>"
-                    f"{viz.Scene().frame('f').ellipsoid('e', [0, 0, 0.5], np.eye(3) / 50)._repr_html_()}"
-                    "</body></html>")
+    scene = viz.Scene().frame("f").ellipsoid("e", [0, 0, 0.5], np.eye(3) / 50)
+    page.write_text(f"<!DOCTYPE html><html><body>{scene._repr_html_()}</body></html>")
     report = chromium.open(page, settle_ms=800)
     assert not report.problems(), report.problems()
     assert [v for _, v in report.scenes] == ["ok"]

@@ -13,7 +13,6 @@ import pytest  # noqa: E402
 import umsgpack  # noqa: E402
 
 from lielib import se3, so3, viz  # noqa: E402
-from lielib.viz import geometry as geo  # noqa: E402
 from lielib.viz import scene as sc  # noqa: E402
 
 
@@ -119,8 +118,9 @@ def test_ellipsoid_points_lie_on_the_ellipsoid_and_touch_its_bounding_box(rng):
     np.testing.assert_allclose(viz.mahalanobis2(X, mean, cov), r ** 2, rtol=1e-10)
     # Support function of an ellipsoid: max over it of x_k is mean_k + r sqrt(cov_kk).
     half = r * np.sqrt(np.diag(cov))
-    np.testing.assert_allclose(X.reshape(-1, 3).max(axis=0), mean + half, rtol=0, atol=2e-3 * half.max())
-    np.testing.assert_allclose(X.reshape(-1, 3).min(axis=0), mean - half, rtol=0, atol=2e-3 * half.max())
+    tol = 2e-3 * half.max()
+    np.testing.assert_allclose(X.reshape(-1, 3).max(axis=0), mean + half, rtol=0, atol=tol)
+    np.testing.assert_allclose(X.reshape(-1, 3).min(axis=0), mean - half, rtol=0, atol=tol)
 
 
 @pytest.mark.parametrize("dim", [2, 3])

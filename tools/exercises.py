@@ -37,6 +37,7 @@ import signal
 import sys
 import tempfile
 import time
+import traceback
 import zipfile
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
@@ -236,7 +237,8 @@ def find_leaks(out, pages=None):
             texts += list(nb.get("metadata", {}).get("otter", {}).get("tests", {}).values())
         found = {ln.strip() for t in texts for ln in t.splitlines()}
         leaks += [f"{path}: {ln}  (from {secrets[ln]})" for ln in sorted(found & set(secrets))]
-        leaks += [f"{path}: contains the marker {m!r}" for m in markers if any(m in t for t in texts)]
+        leaks += [f"{path}: contains the marker {m!r}" for m in markers
+                  if any(m in t for t in texts)]
     return leaks
 
 
@@ -346,8 +348,16 @@ def _run_otter(notebook, autograder_zip, workdir, cell_timeout, check_timeout):
     import otter.run
     with open(Path(workdir) / "otter.log", "w") as log, redirect_stdout(log), \
             redirect_stderr(log):
-        otter.run.main(str(notebook), autograder=str(autograder_zip), output_dir=str(workdir),
-                       no_logo=True)
+        # The kernel writes to the file descriptors it inherits: into the log, off the terminal.
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        try:
+            otter.run.main(str(notebook), autograder=str(autograder_zip),
+                           output_dir=str(workdir), no_logo=True)
+        except BaseException:  # a dead kernel and the like: the log says what, the parent tells
+            traceback.print_exc(file=log)
+            log.flush()
+            os._exit(1)
 
 
 def _zero(questions, message):
@@ -480,7 +490,8 @@ def grade(submissions, out=GRADES, release_dir=RELEASE, workers=2, cell_timeout=
                 else:
                     tail = ""
                     if (workdir / "otter.log").exists():
-                        tail = (workdir / "otter.log").read_text(errors="replace")[-800:]
+                        lines = (workdir / "otter.log").read_text(errors="replace").splitlines()
+                        tail = "\n".join(ln for ln in lines if "WARNING | Kernel" not in ln)[-600:]
                     result["error"] = f"otter run failed (exit code {proc.exitcode})"
                     result["questions"] = _zero(
                         questions, "grading failed: the notebook could not be run to the end "
@@ -503,11 +514,14 @@ def grade(submissions, out=GRADES, release_dir=RELEASE, workers=2, cell_timeout=
 
 
 def _kill(proc):
-    """End a grading process and everything it started in its process group."""
+    """End a grading process and everything it started in its process group.
+
+    Its kernel runs in a session of its own and exits by itself when its parent is gone
+    (ipykernel's parent poller)."""
     try:
         os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):
-        pass
+    except (ProcessLookupError, PermissionError):  # killed before it made its own group
+        proc.kill()
     proc.join(5)
 
 

@@ -159,7 +159,7 @@ def mahalanobis2(x, mean, cov):
 
 
 def inside(x, mean, cov, level=LEVEL):
-    """Whether each point ``x`` lies inside the ``level`` confidence ellipsoid of ``N(mean, cov)``."""
+    """Whether each point ``x`` is inside the ``level`` confidence ellipsoid of ``N(mean, cov)``."""
     n = np.shape(cov)[-1]
     return mahalanobis2(x, mean, cov) <= confidence_radius(level, n) ** 2
 
@@ -176,7 +176,10 @@ def frame_segments(T, scale=1.0):
 
 
 def chain_segments(T):
-    """Links of a chain of frames: segments between consecutive origins. (n, 4, 4) -> (n-1, 2, 3)."""
+    """Links of a chain of frames, the segments between consecutive origins.
+
+    (n, 4, 4) -> (n - 1, 2, 3).
+    """
     _, t = se3.to_rt(T)
     if t.ndim != 2 or len(t) < 2:
         raise ValueError(f"a chain needs a sequence (n, 4, 4) of at least two frames, got shape "

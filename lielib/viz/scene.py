@@ -98,7 +98,10 @@ _LOAD_FROM_BOOK = """<script>
 (function () {{
   var root;
   try {{ root = window.parent.document.documentElement.dataset.content_root; }} catch (e) {{}}
-  if (root === undefined) {{ lielibMissing("this frame is not inside a page of the book"); return; }}
+  if (root === undefined) {{
+    lielibMissing("this frame is not inside a page of the book");
+    return;
+  }}
   var s = document.createElement("script");
   s.src = root + "{path}";
   s.onload = lielibReplay;
@@ -184,9 +187,9 @@ class Scene:
     ``height`` is the frame's height in pixels in a page; ``fps`` the frame rate of its
     animation; ``loop`` ``'repeat'``, ``'pingpong'`` or ``'once'``; ``grid`` ``(size, step)`` of
     the square grid drawn in the plane z = 0 around the origin (None for none); ``camera`` and
-    ``target`` as in :meth:`camera`. ``scene.vis`` is the
-    ``meshcat.Visualizer`` for anything drawn with meshcat's own geometry. Every drawing method
-    takes a name (a path in the scene tree, e.g. ``"arm/link1"``) and returns the scene.
+    ``target`` as in :meth:`camera`. ``scene.vis`` is the ``meshcat.Visualizer`` for anything
+    drawn with meshcat's own geometry. Every drawing method takes a name (a path in the scene
+    tree, e.g. ``"arm/elbow"``) and returns the scene, so a cell can end with one.
     """
 
     def __init__(self, height=420, fps=30, loop="repeat", title="3-d scene", grid=(2.0, 0.25),
@@ -198,11 +201,11 @@ class Scene:
         self.height, self.fps, self.loop, self.title = int(height), fps, loop, title
         self._animation = Animation(default_framerate=fps)
         self._frames = 0
-        # Light background so the red, green and blue axes read as they do in the figures;
-        # meshcat's own axes helper would be mistaken for a frame of the scene.
-        # (The viewer scales these by 255: RGB in [0, 1].)
+        # A light background, so that the axes read as they do in the figures (the viewer
+        # scales these colours by 255: RGB in [0, 1]).
         self.vis["/Background"].set_property("top_color", [0.98, 0.98, 0.98])
         self.vis["/Background"].set_property("bottom_color", [0.80, 0.83, 0.87])
+        # meshcat's own axes helper would be mistaken for a frame of the scene.
         self.vis["/Axes"].set_property("visible", False)
         # meshcat's 20 m grid has lines that pass behind the camera, and software WebGL
         # (SwiftShader) drops such lines whole: a grid sized to the scene draws everywhere.
@@ -415,7 +418,7 @@ class Scene:
                             target=json.dumps(self._target))
 
     def save(self, path, viewer=None):
-        """Write the scene as an HTML page (standalone unless ``viewer`` is given); return the path."""
+        """Write the scene as an HTML page (standalone unless ``viewer`` is given); -> path."""
         path = Path(path)
         path.write_text(self.html(viewer), encoding="utf-8")
         return path
