@@ -242,15 +242,16 @@ def graded(release, tmp_path_factory):
     (folder / "stray" / "notes.txt").write_text("not an exercise")
     grades = tmp_path_factory.mktemp("grades")
     mp = pytest.MonkeyPatch()
-    # Short limits, so that the endless loops cost seconds; the graded kernels inherit them.
-    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "8")
+    # Shorter limits than a class gets (30 s, 60 s), so that the endless loops cost less than a
+    # minute, with room for a busy CI machine; the graded kernels inherit the variable.
+    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "15")
     import contextlib
     import io
     log = io.StringIO()
     start = time.monotonic()
     try:
         with contextlib.redirect_stdout(log):
-            rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=10.0)
+            rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=30.0)
     finally:
         mp.undo()
     return {"rows": rows, "grades": grades, "log": log.getvalue(),

@@ -68,7 +68,7 @@ def test_se3_counterparts_match_lielib(rng):
         np.testing.assert_allclose(np.array(sym.subs(subs), dtype=float), num, atol=1e-12)
     np.testing.assert_allclose(np.array(SE.vee(SE.hat(xi)).subs(subs), dtype=float).ravel(), xi_v)
     # the series of the matrix exponential converges to the closed form
-    np.testing.assert_allclose(np.array(SE.exp_series(xi, 25).subs(subs), dtype=float), T,
+    np.testing.assert_allclose(np.array(SE.exp_series(sp.Matrix(xi_v), 30), dtype=float), T,
                                atol=1e-10)
 
 
@@ -157,7 +157,8 @@ def test_bad_shapes_raise():
 
 def test_zero_decides_the_book_identities():
     assert zero.is_zero_matrix(S.rodrigues(n, theta) - S.exp_axis_angle(n, theta), UNIT)[0]
-    assert zero.is_zero_matrix(S.from_cayley(sp.tan(theta / 2) * n) - S.rodrigues(n, theta), UNIT)[0]
+    assert zero.is_zero_matrix(S.from_cayley_closed(sp.tan(theta / 2) * n) - S.rodrigues(n, theta),
+                               UNIT)[0]
     assert zero.is_zero(sp.sin(3 * t) - 3 * sp.sin(t) + 4 * sp.sin(t) ** 3)[0]
     assert zero.is_zero(sp.tan(t) - 2 * sp.tan(t / 2) / (1 - sp.tan(t / 2) ** 2))[0]
     # without the unit constraint the same difference is not zero
