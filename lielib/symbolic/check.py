@@ -281,7 +281,7 @@ def identity(f, lhs, rhs, *, assume=(), what=None, strict=False, points=40, doma
     ok, how = zero.is_zero_matrix(L - R, assume)
     if ok:
         return _finish(Verdict(F, "identity", "proved", what,
-                               f"exact: sympy reduced lhs − rhs to 0 ({how})"))
+                               f"sympy reduced lhs − rhs to 0 exactly ({how})"))
     dev, point, _ = zero.deviation(L, R, assume, domain, points, dps, seed)
     if dev <= NUMERIC_IDENTITY_TOL:
         how = (f"sympy could not reduce lhs − rhs to 0 ({how}); checked numerically to "
@@ -345,7 +345,7 @@ def first_order(f, lhs, rhs, small, *, order=1, assume=(), what=None, look_ahead
         tail = f"no difference up to order {top}"
     else:
         tail = f"the difference starts at order {residual_order}"
-    how = (f"exact: the terms of lhs − rhs up to order {order} in the small quantities vanish; "
+    how = (f"the terms of lhs − rhs up to order {order} in the small quantities vanish exactly; "
            f"{tail}")
     v = Verdict(F, "first-order", "proved", what, how,
                 details={"order": order, "residual_order": residual_order,
