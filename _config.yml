@@ -28,7 +28,7 @@ launch_buttons:
 
 sphinx:
   # Book builds make the 3-d scenes load the viewer shipped in _static (lielib/viz/sphinx.py).
-  extra_extensions: [lielib.viz.sphinx]
+  extra_extensions: [lielib.viz.sphinx, tools.sphinx_book]
   # Builds the verified-formulas and errata appendices from the chapters' check records.
   local_extensions:
     lielib_records: book/_ext

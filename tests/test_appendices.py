@@ -46,22 +46,33 @@ def assert_anchor_exists(page, href):
 # The real book
 
 
+def verified_rows(page):
+    """{formula id: the row's cells}: formula, derived in, source, status, checks."""
+    return {tr.find("code").get_text(): tr.find_all("td")
+            for tr in table_rows(page, "lielib-verified")}
+
+
+def errata_entries(page):
+    return BeautifulSoup(page.read_text(), "html.parser").find_all(
+        "div", class_="lielib-erratum-entry")
+
+
 def test_pilot_formulas_are_listed_with_resolving_links(book_html):
     page = book_html / "book" / "appendices" / "verified-formulas.html"
-    rows = {tr.find("code").get_text(): tr for tr in table_rows(page, "lielib-verified")}
+    rows = verified_rows(page)
     missing = [f for f in PILOT_FORMULAS if f not in rows]
     assert not missing, f"formulas of the pilot chapter missing from the appendix: {missing}"
     for fid in PILOT_FORMULAS:
-        cells = rows[fid].find_all("td")
-        derived = cells[2].find("a")
+        cells = rows[fid]
+        derived = cells[1].find("a")
         assert derived["href"].split("#")[0].endswith("part1/rotations-about-an-axis.html")
         assert_anchor_exists(page, derived["href"])
-        checks = cells[5].find_all("a")
+        checks = cells[4].find_all("a")
         assert checks, f"{fid}: no check listed"
         for a in checks:
             assert_anchor_exists(page, a["href"])
-        assert cells[3].find("a"), f"{fid}: the source is not a citation link"
-    status = {fid: rows[fid].find_all("td")[4].get_text(strip=True) for fid in PILOT_FORMULAS}
+        assert "bibliography.html#" in str(cells[2]), f"{fid}: the source is not a citation link"
+    status = {fid: rows[fid][3].get_text(strip=True) for fid in PILOT_FORMULAS}
     assert status["so3.rodrigues"] == "proved"
     # sympy cannot close 2 arctan(tan(θ/2)) = θ: numeric evidence only, and the table says so
     assert status["so3.cayley_angle"] == "checked numerically"
@@ -70,25 +81,25 @@ def test_pilot_formulas_are_listed_with_resolving_links(book_html):
 
 def test_every_listed_link_resolves(book_html):
     page = book_html / "book" / "appendices" / "verified-formulas.html"
-    links = [a["href"] for tr in table_rows(page, "lielib-verified") for a in tr.find_all("a")
-             if a.get("href") and "#" in a["href"] and "bibliography" not in a["href"]]
-    assert links
+    links = [a["href"] for tr in table_rows(page, "lielib-verified") for a in tr.find_all("a")]
+    assert any("bibliography.html#" in h for h in links)  # citations resolve too
     for href in links:
         assert_anchor_exists(page, href)
 
 
 def test_every_erratum_has_evidence(book_html):
     page = book_html / "book" / "appendices" / "errata.html"
-    rows = table_rows(page, "lielib-errata")
-    assert rows, "the errata appendix is empty"
-    for tr in rows:
-        cells = tr.find_all("td")
-        evidence = cells[4].find_all("li")
-        assert any("refutes the printed version" in li.get_text() for li in evidence), tr.get_text()
-        for a in cells[4].find_all("a") + cells[5].find_all("a"):
+    entries = errata_entries(page)
+    assert entries, "the errata appendix is empty"
+    for entry in entries:
+        evidence = entry.find_all("li")
+        assert any("refutes the printed version" in li.get_text() for li in evidence), entry.get_text()
+        for a in entry.find_all("a"):
             assert_anchor_exists(page, a["href"])
-        assert cells[3].get_text(strip=True) in ("mathematical", "transcription")
-    gallo = [tr for tr in rows if "§5.3, the sentence before eq. (237)" in tr.get_text()]
+        head = entry.find("p", class_="lielib-erratum-head")
+        assert head.find("em").get_text() in ("mathematical", "transcription")
+        assert len(entry.find_all("span", class_="math")) >= 2  # what it prints, what is right
+    gallo = [e for e in entries if "§5.3, the sentence before eq. (237)" in e.get_text()]
     assert gallo, "the pilot chapter's erratum of Gallo §5.3 is missing"
 
 
@@ -139,19 +150,19 @@ def test_tiny_book_lists_checked_and_unchecked_formulas(tmp_path):
     root = tiny_book(tmp_path, GOOD)
     assert build(execute="force", root=root) == 0
     html = root / "_build" / "html" / "book"
-    rows = {tr.find("code").get_text(): tr.find_all("td")
-            for tr in table_rows(html / "verified.html", "lielib-verified")}
+    rows = verified_rows(html / "verified.html")
     assert set(rows) == {"tiny.hat", "tiny.unchecked"}
-    assert rows["tiny.hat"][4].get_text(strip=True) == "proved"
-    assert rows["tiny.unchecked"][4].get_text(strip=True) == "NOT checked"
-    assert rows["tiny.unchecked"][5].get_text(strip=True) == "—"
+    assert rows["tiny.hat"][3].get_text(strip=True) == "proved"
+    assert rows["tiny.unchecked"][3].get_text(strip=True) == "NOT checked"
+    assert rows["tiny.unchecked"][4].get_text(strip=True) == "—"
     for cells in rows.values():
-        assert_anchor_exists(html / "verified.html", cells[2].find("a")["href"])
-    (erratum,) = table_rows(html / "errata.html", "lielib-errata")
-    assert "refutes the printed version" in erratum.get_text()
-    assert_anchor_exists(html / "errata.html", erratum.find_all("td")[5].find("a")["href"])
+        assert_anchor_exists(html / "verified.html", cells[1].find("a")["href"])
     # the citations in the tables resolve to the bibliography
-    assert "bibliography.html#" in str(rows["tiny.hat"][3])
+    assert "bibliography.html#" in str(rows["tiny.hat"][2])
+    (erratum,) = errata_entries(html / "errata.html")
+    assert "refutes the printed version" in erratum.get_text()
+    for a in erratum.find_all("a"):
+        assert_anchor_exists(html / "errata.html", a["href"])
 
 
 @pytest.mark.parametrize("cell, message", [(NO_EVIDENCE, "has no evidence"),

@@ -6,11 +6,13 @@ myst-nb turns ``text/html`` outputs into raw nodes when it reads a notebook, so 
 ``doctree-read`` this extension collects the records of each document into the environment
 (purged and merged with the document, so cached notebook outputs still count). The
 ``{verified-formulas}`` and ``{errata}`` directives leave placeholders; a post-transform that
-runs before references are resolved replaces them with tables: formula id, name, a link to the
-chapter anchor where it is derived, its source (a citation) and location, its status and how
-each check went; for errata, what the source prints, what is right, the kind of slip and the
-evidence. Pages with placeholders are re-read on every build, so both appendices always reflect
-the current chapters.
+runs before references are resolved (so that the citations it creates resolve) replaces them:
+the verified formulas with a table (formula id and name, a link to the chapter anchor where it
+is derived, its source as a citation and the location in it, its status, and one line per check
+with its largest error, linking to the verdict), the errata with one entry each (source and
+location, kind, where it was found, what the source prints, what is right, and the evidence).
+Pages with placeholders are re-read on every build, so both appendices always reflect the
+current chapters.
 
 Records that make no sense -- an erratum without refuting evidence, a failed check, a formula id
 used with two meanings -- are reported as warnings, which the strict build turns into errors.
@@ -175,12 +177,12 @@ def _para(*children, text=None):
     return p
 
 
-def _table(headers, rows, classes):
-    table = nodes.table(classes=["lielib-table", *classes])
+def _table(headers, widths, rows, classes):
+    table = nodes.table(classes=["lielib-table", "colwidths-given", *classes])
     tgroup = nodes.tgroup(cols=len(headers))
     table += tgroup
-    for _ in headers:
-        tgroup += nodes.colspec(colwidth=1)
+    for width in widths:
+        tgroup += nodes.colspec(colwidth=width)
     head = nodes.thead()
     row = nodes.row()
     for h in headers:
@@ -199,6 +201,14 @@ def _table(headers, rows, classes):
         body += row
     tgroup += body
     return table
+
+
+def _error_text(r):
+    if r.get("max_error") is None:
+        return "exact" if r["status"] == "proved" else ""
+    word = "deviation" if r["status"] == "refuted" else "max error"
+    tol = "" if r.get("tolerance") is None else f" (tolerance {r['tolerance']:.2g})"
+    return f"{word} {r['max_error']:.2g}{tol}"
 
 
 class FillAppendices(SphinxPostTransform):
@@ -262,56 +272,66 @@ class FillAppendices(SphinxPostTransform):
             status = "proved" if "proved" in statuses else ("numeric" if statuses else None)
             checks = nodes.bullet_list()
             for cdoc, r in f["checks"]:
+                # One short line per check; the verdict it links to says everything, and so
+                # does the link's tooltip.
+                link = self.link(cdoc, r["anchor"], r["method"])
+                link["reftitle"] = f"{r['what']}. {r['how']}."
+                err = _error_text(r)
                 item = nodes.list_item()
-                err = "" if r.get("max_error") is None else f" Largest error {r['max_error']:.2g}"
-                tol = "" if r.get("tolerance") is None else f" (tolerance {r['tolerance']:.2g})"
-                item += _para(self.link(cdoc, r["anchor"], r["method"]),
-                              nodes.Text(f" — {STATUS_TEXT[r['status']]}: {r['how']}.{err}{tol}"
-                                         + ("." if err else "")))
+                item += _para(link, nodes.Text(f": {r['what']}" + (f"; {err}" if err else "")))
                 checks += item
             how = [checks] if f["checks"] else [_para(text="—")]
             status_node = nodes.inline(text=STATUS_TEXT[status],
                                        classes=["lielib-status", (status or "unchecked")])
             rows.append(([f"verified-{re.sub(r'[^a-z0-9]+', '-', fid)}"], [
-                [_para(nodes.literal(text=fid))],
-                [_para(text=f["name"])],
+                [_para(nodes.literal(text=fid)), _para(text=f["name"])],
                 [_para(self.link(doc, anchor, self.title(doc)))],
                 self.sources(f["sources"]),
                 [_para(status_node)],
                 how,
             ]))
-        return [_table(["Formula", "Name", "Derived in", "Source", "Status", "How it was checked"],
-                       rows, ["lielib-verified"])]
+        return [_table(["Formula", "Derived in", "Source", "Status", "How it was checked"],
+                       [24, 13, 19, 10, 34], rows, ["lielib-verified"])]
 
     # -- errata ------------------------------------------------------------------------------
     def errata_table(self):
-        rows = []
+        entries = []
         for doc, r in self.records():
             if r["type"] != "erratum":
                 continue
+            entry = nodes.container(classes=["lielib-erratum-entry"], ids=[f"erratum-{r['anchor']}"])
+            head = _para(self.cite(r["source"]), nodes.Text(f", {r['where']} — "),
+                         nodes.emphasis(text=r["kind"]), nodes.Text(" — found in "),
+                         self.link(doc, r["anchor"], self.title(doc)))
+            head["classes"].append("lielib-erratum-head")
+            entry += head
+            fields = nodes.field_list()
             evidence = nodes.bullet_list()
             for ev in r["evidence"] + r.get("support", []):
+                label = ("refutes the printed version" if ev["status"] == "refuted"
+                         else f"checks the right version ({ev.get('formula')})")
+                err = _error_text(ev)
                 item = nodes.list_item()
-                dev = "" if ev.get("max_error") is None else f" Deviation {ev['max_error']:.2g}."
-                label = "refutes the printed version" if ev["status"] == "refuted" else \
-                    f"checks the right version ({ev.get('formula')})"
-                item += _para(self.link(doc, ev["anchor"], label),
-                              nodes.Text(f": {ev['what']}. {ev['how']}.{dev}"))
+                item += _para(self.link(doc, ev.get("entry_anchor") or ev["anchor"], label),
+                              nodes.Text(f": {ev['what']}. {ev['how']}." + (f" {err.capitalize()}."
+                                                                            if err else "")))
                 evidence += item
-            where = _para(self.cite(r["source"]), nodes.Text(", " + r["where"]))
-            note = [_para(text=r["note"])] if r.get("note") else []
-            rows.append(([], [
-                [where],
-                [_para(nodes.math(r["printed"], r["printed"]))],
-                [_para(nodes.math(r["right"], r["right"]))] + note,
-                [_para(text=r["kind"])],
-                [evidence],
-                [_para(self.link(doc, r["anchor"], self.title(doc)))],
-            ]))
-        if not rows:
+            right = [_para(nodes.math(r["right"], r["right"]))]
+            if r.get("note"):
+                right.append(_para(text=r["note"]))
+            for name, body in (("Prints", [_para(nodes.math(r["printed"], r["printed"]))]),
+                               ("Right", right), ("Evidence", [evidence])):
+                field = nodes.field()
+                field += nodes.field_name(text=name)
+                fbody = nodes.field_body()
+                fbody.extend(body)
+                field += fbody
+                fields += field
+            entry += fields
+            entries.append(entry)
+        if not entries:
             return [_para(text="No chapter has found an error in the sources yet.")]
-        return [_table(["Source and location", "Prints", "Right", "Kind", "Evidence", "Found in"],
-                       rows, ["lielib-errata"])]
+        return entries
 
 
 def setup(app):

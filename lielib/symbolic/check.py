@@ -687,15 +687,24 @@ class Erratum:
     def __post_init__(self):
         self.anchor = _anchor("erratum", f"{self.source}-{self.where}")
 
+    def _item_anchors(self):
+        # The erratum shows its evidence itself; these ids are page-unique even when the same
+        # verdicts are also displayed on their own elsewhere in the chapter.
+        return [f"{self.anchor}-evidence-{i + 1}" for i in range(len(self.evidence + self.support))]
+
     def record(self):
+        items = self._item_anchors()
+        k = len(self.evidence)
         return {"schema": SCHEMA, "type": "erratum", "anchor": self.anchor,
                 "source": self.source, "where": self.where, "printed": self.printed,
                 "right": self.right, "kind": self.kind, "note": self.note,
-                "evidence": [v.record() for v in self.evidence],
-                "support": [v.record() for v in self.support]}
+                "evidence": [dict(v.record(), entry_anchor=a) for v, a in zip(self.evidence, items)],
+                "support": [dict(v.record(), entry_anchor=a)
+                            for v, a in zip(self.support, items[k:])]}
 
     def _repr_html_(self):
-        ev = "".join(f"<li>{html.escape(v.text())}</li>" for v in self.evidence + self.support)
+        ev = "".join(f'<li id="{a}">{html.escape(v.text())}</li>'
+                     for v, a in zip(self.evidence + self.support, self._item_anchors()))
         note = f" {html.escape(self.note)}" if self.note else ""
         return (f'<div class="lielib-erratum" id="{self.anchor}"><strong>Erratum</strong> '
                 f"({html.escape(self.kind)}) in <code>{html.escape(self.source)}</code>, "
