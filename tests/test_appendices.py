@@ -47,9 +47,13 @@ def assert_anchor_exists(page, href):
 
 
 def verified_rows(page):
-    """{formula id: the row's cells}: formula, derived in, source, status, checks."""
-    return {tr.find("code").get_text(): tr.find_all("td")
-            for tr in table_rows(page, "lielib-verified")}
+    """{formula id: cells}: formula, derived in, source, status, then the checks (the row below)."""
+    rows = table_rows(page, "lielib-verified")
+    out = {}
+    for first, second in zip(rows[::2], rows[1::2]):
+        assert "lielib-formula-row" in first["class"] and "lielib-checks-row" in second["class"]
+        out[first.find("code").get_text()] = first.find_all("td") + second.find_all("td")
+    return out
 
 
 def errata_entries(page):

@@ -178,6 +178,8 @@ def _para(*children, text=None):
 
 
 def _table(headers, widths, rows, classes):
+    """A docutils table; ``rows`` are ``(ids, classes, cells)``, a cell a list of nodes or a
+    ``(span, nodes)`` pair for a cell that spans ``span`` columns."""
     table = nodes.table(classes=["lielib-table", "colwidths-given", *classes])
     tgroup = nodes.tgroup(cols=len(headers))
     table += tgroup
@@ -192,11 +194,12 @@ def _table(headers, widths, rows, classes):
     head += row
     tgroup += head
     body = nodes.tbody()
-    for ids, cells in rows:
-        row = nodes.row(ids=ids)
+    for ids, row_classes, cells in rows:
+        row = nodes.row(ids=ids, classes=row_classes)
         for cell in cells:
-            entry = nodes.entry()
-            entry.extend(cell)
+            span, content = cell if isinstance(cell, tuple) else (1, cell)
+            entry = nodes.entry(morecols=span - 1) if span > 1 else nodes.entry()
+            entry.extend(content)
             row += entry
         body += row
     tgroup += body
@@ -283,15 +286,16 @@ class FillAppendices(SphinxPostTransform):
             how = [checks] if f["checks"] else [_para(text="—")]
             status_node = nodes.inline(text=STATUS_TEXT[status],
                                        classes=["lielib-status", (status or "unchecked")])
-            rows.append(([f"verified-{re.sub(r'[^a-z0-9]+', '-', fid)}"], [
+            # Two rows a formula: what and where, then its checks across the whole width.
+            rows.append(([f"verified-{re.sub(r'[^a-z0-9]+', '-', fid)}"], ["lielib-formula-row"], [
                 [_para(nodes.literal(text=fid)), _para(text=f["name"])],
                 [_para(self.link(doc, anchor, self.title(doc)))],
                 self.sources(f["sources"]),
                 [_para(status_node)],
-                how,
             ]))
-        return [_table(["Formula", "Derived in", "Source", "Status", "How it was checked"],
-                       [24, 13, 19, 10, 34], rows, ["lielib-verified"])]
+            rows.append(([], ["lielib-checks-row"], [(4, how)]))
+        return [_table(["Formula", "Derived in", "Source", "Status"], [34, 20, 31, 15], rows,
+                       ["lielib-verified"])]
 
     # -- errata ------------------------------------------------------------------------------
     def errata_table(self):
