@@ -1,19 +1,26 @@
 """Timings of batched lielib against scipy and pytransform3d: ``python -m benchmarks.run``.
 
-For each operation and batch size n the table gives lielib's time per element and two ratios,
+For each operation and batch size n the table gives lielib's time per element and ratios,
 other time / lielib time (so > 1 means lielib is faster):
 
-* scipy: the batched ``Rotation`` / ``RigidTransform`` call on the same n elements, with the
-  scipy objects built outside the timed region (only the operation itself is timed);
+* scipy, arrays: scipy on the same numpy arrays lielib gets, returning numpy arrays, i.e. with
+  the ``Rotation`` / ``RigidTransform`` built from the arrays (``from_matrix``, ``from_quat``,
+  which check and orthogonalize or normalize) and read back (``as_matrix``, ``as_quat``) inside
+  the timed region. lielib's functions take plain arrays and check them (shape, finiteness,
+  rotation blocks within tolerance, unit norms) on every call, so this is the like-for-like
+  comparison;
+* scipy, objects: only the operation on scipy objects built outside the timed region (scipy
+  checked them once, when they were built; lielib still checks its arrays). Shown where it
+  differs from the first column;
 * pytransform3d: its per-element function in a Python loop over min(n, 1000) elements (the
   10^4 and 10^6 rows would take minutes otherwise), scaled to a per-element time.
 
-lielib's public functions validate their arguments (shape, finiteness, orthonormality of the
-rotation blocks); that cost is inside its timings, as it is for a user. scipy's dual-quaternion
-row times ``from_dual_quat``, compose and ``as_dual_quat``, as scipy has no dual-quaternion
-product. Each time is the best of ``--repeats`` runs, each run long enough (>= 20 ms, by
-repeating the call) to be above the clock's resolution. Nothing is asserted; ``--quick`` uses
-small n for a smoke run.
+scipy's dual-quaternion row times ``from_dual_quat``, compose and ``as_dual_quat`` in both
+columns, as scipy has no dual-quaternion product. lielib and the scipy variants of a row are
+timed in turns (lielib, scipy, scipy, lielib, ...) and each time is the best of ``--repeats``
+turns, each turn long enough (>= 20 ms, by repeating the call) to be above the clock's
+resolution, so that a change of machine load affects all of them alike. Nothing is asserted;
+``--quick`` uses small n for a smoke run.
 """
 
 import argparse
@@ -52,24 +59,31 @@ except ImportError:
 PT3D_MAX = 1000  # elements in pytransform3d's Python loop
 
 
-def best_time(fn, repeats, min_run=0.02):
-    """Best-of-``repeats`` seconds per call of ``fn``; each run repeats it to last ``min_run``."""
+def calls_per_run(fn, min_run=0.02):
+    """How many calls of ``fn`` make a run of at least ``min_run`` seconds (after a warm-up)."""
     fn()  # warm up (imports, caches, first-touch of memory)
-    calls, t = 1, 0.0
+    calls = 1
     while True:
         start = time.perf_counter()
         for _ in range(calls):
             fn()
         t = time.perf_counter() - start
         if t >= min_run:
-            break
+            return calls
         calls *= 2 if t == 0 else max(2, int(np.ceil(min_run / t)))
-    best = t / calls
-    for _ in range(repeats - 1):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - start) / calls)
+
+
+def best_times(fns, repeats):
+    """Best-of-``repeats`` seconds per call of each function in ``fns``, the functions timed in
+    turns (one run of each per turn) so that all of them see the same machine load."""
+    calls = [calls_per_run(fn) for fn in fns]
+    best = [np.inf] * len(fns)
+    for _ in range(repeats):
+        for i, (fn, c) in enumerate(zip(fns, calls)):
+            start = time.perf_counter()
+            for _ in range(c):
+                fn()
+            best[i] = min(best[i], (time.perf_counter() - start) / c)
     return best
 
 
@@ -87,7 +101,8 @@ def unit_quaternions(rng, n):
 
 
 def cases(rng, n):
-    """(operation, lielib fn, scipy fn or None, pytransform3d loop builder or None)."""
+    """(operation, lielib fn, scipy fn on arrays, scipy fn on prebuilt objects or None when the
+    same, pytransform3d loop or None)."""
     m = min(n, PT3D_MAX)
     rotvec = rng.normal(size=(n, 3))
     rho = rng.normal(size=(n, 3))
@@ -105,32 +120,40 @@ def cases(rng, n):
     tf1, tf2 = RigidTransform.from_matrix(T1), RigidTransform.from_matrix(T2)
     dq1, dq2 = tf1.as_dual_quat(scalar_first=True), tf2.as_dual_quat(scalar_first=True)
     hom = np.concatenate([points, np.ones((n, 1))], axis=-1)
+    rot = lambda q: Rotation.from_quat(q, scalar_first=True)
+    tf = RigidTransform.from_matrix
 
     out = []
     if so3 is not None:
         out += [
             ("so3.exp", lambda: so3.exp(rotvec), lambda: Rotation.from_rotvec(rotvec).as_matrix(),
-             pr and loop(pr.matrix_from_compact_axis_angle, rotvec[:m])),
+             None, pr and loop(pr.matrix_from_compact_axis_angle, rotvec[:m])),
             ("so3.log", lambda: so3.log(R1), lambda: Rotation.from_matrix(R1).as_rotvec(),
-             pr and loop(pr.compact_axis_angle_from_matrix, R1[:m])),
+             lambda: rot1.as_rotvec(), pr and loop(pr.compact_axis_angle_from_matrix, R1[:m])),
         ]
     out += [
-        ("so3 compose (R1 @ R2)", lambda: R1 @ R2, lambda: rot1 * rot2, None),
-        ("quaternion.multiply", lambda: quaternion.multiply(q1, q2), lambda: rot1 * rot2,
+        ("so3 compose (R1 @ R2)", lambda: R1 @ R2,
+         lambda: (Rotation.from_matrix(R1) * Rotation.from_matrix(R2)).as_matrix(),
+         lambda: rot1 * rot2, None),
+        ("quaternion.multiply", lambda: quaternion.multiply(q1, q2),
+         lambda: (rot(q1) * rot(q2)).as_quat(scalar_first=True), lambda: rot1 * rot2,
          pr and loop(pr.concatenate_quaternions, q1[:m], q2[:m])),
-        ("quaternion.rotate", lambda: quaternion.rotate(q1, points), lambda: rot1.apply(points),
-         pr and loop(pr.q_prod_vector, q1[:m], points[:m])),
+        ("quaternion.rotate", lambda: quaternion.rotate(q1, points), lambda: rot(q1).apply(points),
+         lambda: rot1.apply(points), pr and loop(pr.q_prod_vector, q1[:m], points[:m])),
     ]
     if se3 is not None:
         out += [
-            ("se3.exp", lambda: se3.exp(xi), lambda: RigidTransform.from_exp_coords(exp_coords),
+            ("se3.exp", lambda: se3.exp(xi),
+             lambda: RigidTransform.from_exp_coords(exp_coords).as_matrix(),
+             lambda: RigidTransform.from_exp_coords(exp_coords),
              pt and loop(pt.transform_from_exponential_coordinates, exp_coords[:m])),
-            ("se3.log", lambda: se3.log(T1), lambda: tf1.as_exp_coords(),
+            ("se3.log", lambda: se3.log(T1), lambda: tf(T1).as_exp_coords(),
+             lambda: tf1.as_exp_coords(),
              pt and loop(pt.exponential_coordinates_from_transform, T1[:m])),
-            ("se3.compose", lambda: se3.compose(T1, T2), lambda: tf1 * tf2,
-             pt and loop(lambda a, b: pt.concat(b, a), T1[:m], T2[:m])),
-            ("se3.act", lambda: se3.act(T1, points), lambda: tf1.apply(points),
-             pt and loop(pt.transform, T1[:m], hom[:m])),
+            ("se3.compose", lambda: se3.compose(T1, T2), lambda: (tf(T1) * tf(T2)).as_matrix(),
+             lambda: tf1 * tf2, pt and loop(lambda a, b: pt.concat(b, a), T1[:m], T2[:m])),
+            ("se3.act", lambda: se3.act(T1, points), lambda: tf(T1).apply(points),
+             lambda: tf1.apply(points), pt and loop(pt.transform, T1[:m], hom[:m])),
         ]
     if dualquat is not None:
         out += [
@@ -138,7 +161,7 @@ def cases(rng, n):
              lambda: (RigidTransform.from_dual_quat(dq1, scalar_first=True)
                       * RigidTransform.from_dual_quat(dq2, scalar_first=True)
                       ).as_dual_quat(scalar_first=True),
-             pt and loop(pt.concatenate_dual_quaternions, dq1[:m], dq2[:m])),
+             None, pt and loop(pt.concatenate_dual_quaternions, dq1[:m], dq2[:m])),
         ]
     return out, m
 
@@ -173,21 +196,27 @@ def main(argv=None):
 
     print_environment()
     print(f"pytransform3d: Python loop over min(n, {PT3D_MAX}) elements, scaled per element. "
-          "Ratios: other time / lielib time (> 1: lielib faster).")
-    header = f"{'operation':<24}{'n':>9}{'lielib s/elem':>15}{'scipy ratio':>13}{'pt3d ratio':>12}"
+          "Ratios: other time / lielib time (> 1: lielib faster); scipy arrays: built from and "
+          "returning arrays, as lielib; scipy objects: operation on prebuilt scipy objects.")
+    header = (f"{'operation':<24}{'n':>9}{'lielib s/elem':>15}{'scipy arrays':>14}"
+              f"{'scipy objects':>15}{'pt3d':>8}")
     print(header)
     print("-" * len(header))
     rng = np.random.default_rng(0)
+    fmt = lambda r, w: f"{r:>{w}.2f}" if r is not None else f"{'-':>{w}}"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pytransform3d's checks may warn on rounding
         for n in sizes:
             rows, m = cases(rng, n)
-            for name, ours, theirs, pt3d in rows:
-                t = best_time(ours, args.repeats) / n
-                s = best_time(theirs, args.repeats) / n / t if theirs else None
-                p = best_time(pt3d, max(1, args.repeats // 2)) / m / t if pt3d else None
-                fmt = lambda r: f"{r:>12.2f}" if r is not None else f"{'-':>12}"
-                print(f"{name:<24}{n:>9}{t:>15.3e} {fmt(s)}{fmt(p)}")
+            for name, ours, arrays, objects, pt3d in rows:
+                fns = [ours, arrays] + ([objects] if objects else [])
+                times = best_times(fns, args.repeats)
+                t = times[0] / n
+                s = times[1] / n / t
+                o = times[2] / n / t if objects else None
+                p = best_times([pt3d], max(1, args.repeats // 2))[0] / m / t if pt3d else None
+                print(f"{name:<24}{n:>9}{t:>15.3e}{fmt(s, 14)}{fmt(o, 15)}{fmt(p, 8)}",
+                      flush=True)
             print()
 
 

@@ -17,7 +17,7 @@ calls reuse (fresh memory costs a page fault per 4 kB on first touch, more than 
 """
 
 import threading
-from math import prod
+from math import isfinite, prod
 
 import numpy as np
 
@@ -28,7 +28,7 @@ BLOCK = 16384
 def _finite(a):
     # A sum is finite only if every term is (NaN and inf propagate); a finite sum can still
     # overflow, so the elementwise test decides when the sum is not finite.
-    return bool(np.isfinite(np.sum(a))) or bool(np.isfinite(a).all())
+    return isfinite(np.add.reduce(a, axis=None)) or bool(np.isfinite(a).all())
 
 
 def _fits(a, trailing):
@@ -280,7 +280,7 @@ def covariance(S, name, n, tol=1e-9):
 class _Arena(threading.local):
     def __init__(self):
         self.buf = np.empty(0)
-        self.top = 0
+        self.busy = False
 
 
 _ARENA = _Arena()
@@ -288,34 +288,52 @@ _ARENA = _Arena()
 
 class Work:
     """Temporaries of one block: ``ws(*rows)`` is a float64 array of shape ``rows + (m,)``
-    carved from a buffer of this thread that is reused by later blocks and calls.
+    (``ws()``: shape (m,)) carved from a buffer of this thread that later blocks and calls
+    reuse, so that a large batch does not map fresh memory for its temporaries every call.
 
-    Use as ``with Work(m) as ws: ...``; the arrays must not be used after the ``with`` block
-    (nested ``Work`` blocks are fine). The buffer grows to the largest need and is kept (a few
-    MB for ``BLOCK`` elements).
+    Use as ``with Work(m) as ws: ...``; the arrays must not be used after the ``with`` block.
+    The buffer grows to the largest need and is kept (a few MB for ``BLOCK`` elements); a
+    ``Work`` opened while another is open gets a buffer of its own.
     """
 
-    __slots__ = ("m", "start")
+    __slots__ = ("m", "rows", "used", "shared")
 
     def __init__(self, m):
         self.m = m
 
     def __enter__(self):
-        self.start = _ARENA.top
+        self.shared = not _ARENA.busy
+        buf = _ARENA.buf if self.shared else np.empty(0)
+        _ARENA.busy = True
+        self.rows = buf[:buf.size // self.m * self.m].reshape(-1, self.m)
+        self.used = 0
         return self
 
     def __exit__(self, *exc):
-        _ARENA.top = self.start
+        if self.shared:
+            _ARENA.busy = False
 
-    def __call__(self, *rows):
-        shape = rows + (self.m,)
-        n = prod(shape)
-        a = _ARENA
-        if a.top + n > a.buf.size:
-            a.buf = np.empty(max(2 * a.buf.size, a.top + n, 1 << 16))
-        out = a.buf[a.top:a.top + n].reshape(shape)
-        a.top += n
-        return out
+    def __call__(self, *shape):
+        k = 1
+        for r in shape:
+            k *= r
+        u = self.used
+        if u + k > len(self.rows):
+            self._grow(k)
+            u = 0
+        self.used = u + k
+        if not shape:
+            return self.rows[u]
+        v = self.rows[u:u + k]
+        return v if len(shape) == 1 else v.reshape(shape + (self.m,))
+
+    def _grow(self, k):
+        # A new, larger buffer; the arrays handed out so far keep the old one alive.
+        size = max(2 * self.rows.size, (k + 64) * self.m, 1 << 16)
+        buf = np.empty(size)
+        if self.shared:
+            _ARENA.buf = buf
+        self.rows = buf[:size // self.m * self.m].reshape(-1, self.m)
 
 
 class Fresh:
@@ -344,10 +362,15 @@ def blocked(kernel, arrays, trailing, out_trailing, validate, finite=()):
     ``validate()`` also runs first when a shape is wrong or an argument listed in ``finite``
     (indices) has NaN or inf entries, and for an empty batch.
     """
-    if not all(_fits(a, t) for a, t in zip(arrays, trailing)) or not all(
-            _finite(arrays[i]) for i in finite):
-        validate()
-    batches = [a.shape[:a.ndim - len(t)] for a, t in zip(arrays, trailing)]
+    batches = []
+    for a, t in zip(arrays, trailing):
+        k = a.ndim - len(t)
+        if k < 0 or a.shape[k:] != t:
+            validate()
+        batches.append(a.shape[:k])
+    for i in finite:
+        if not _finite(arrays[i]):
+            validate()
     batch = batches[0] if len(batches) == 1 else np.broadcast_shapes(*batches)
     out = np.empty(batch + out_trailing)
     n = prod(batch)
@@ -356,19 +379,22 @@ def blocked(kernel, arrays, trailing, out_trailing, validate, finite=()):
         return out
     flat, whole = [], []
     for a, b, t in zip(arrays, batches, trailing):
-        whole.append(b != batch and prod(b) == 1)
-        if whole[-1]:
+        w = b != batch and prod(b) == 1
+        whole.append(w)
+        if w:
             flat.append(a.reshape(t))
+        elif b != batch:
+            flat.append(np.broadcast_to(a, batch + t).reshape((n,) + t))
         else:
-            flat.append(np.broadcast_to(a, batch + t).reshape((n,) + t) if b != batch
-                        else a.reshape((n,) + t))
-    of = out.reshape((n,) + out_trailing)
+            flat.append(a.reshape((n,) + t) if len(b) != 1 else a)
+    of = out.reshape((n,) + out_trailing) if len(batch) != 1 else out
     check = True
     for s in range(0, n, BLOCK):
         e = min(s + BLOCK, n)
-        args = [a if w else a[s:e] for a, w in zip(flat, whole)]
+        args = [a if w else a[s:e] for a, w in zip(flat, whole)] if n > BLOCK or any(whole) \
+            else flat
         with Work(e - s) as ws:
-            ok = kernel(*args, out=of[s:e], check=check, ws=ws)
+            ok = kernel(*args, out=of[s:e] if n > BLOCK else of, check=check, ws=ws)
         if not ok:
             validate()
             check = False

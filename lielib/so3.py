@@ -31,7 +31,7 @@ formulas on arrays whose batch axis is last, and :mod:`lielib.se3` builds on the
 """
 
 from fractions import Fraction
-from math import factorial
+from math import factorial, isfinite
 
 import numpy as np
 
@@ -219,7 +219,7 @@ def exp(w):
     def block(wb, out, check, ws):
         W = _check.soa(wb, 1, ws)
         theta2 = _check.norm2(W, ws)
-        if check and not np.isfinite(theta2.sum()):      # NaN or inf in w (or an overflow)
+        if check and not isfinite(np.add.reduce(theta2)):  # NaN or inf in w (or an overflow)
             return False
         np.copyto(out.reshape(-1, 9), _exp_soa(W, theta2, ws).T)
         return True
@@ -243,12 +243,10 @@ def _exp_soa(w, theta2, ws, coefficients=None):
     np.subtract(1.0, cos, out=cos)
     R[0::4] += cos
     aw = np.multiply(a, w, out=bw)                                        # a (x, y, z)
-    R[1] -= aw[2]
+    R[1:6:4] -= aw[2::-2]                                                 # R01 -= a z, R12 -= a x
+    R[3:8:4] += aw[2::-2]                                                 # R10 += a z, R21 += a x
     R[2] += aw[1]
-    R[3] += aw[2]
-    R[5] -= aw[0]
     R[6] -= aw[1]
-    R[7] += aw[0]
     return R
 
 

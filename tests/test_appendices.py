@@ -101,7 +101,7 @@ def test_every_erratum_has_evidence(book_html):
         for a in entry.find_all("a"):
             assert_anchor_exists(page, a["href"])
         head = entry.find("p", class_="lielib-erratum-head")
-        assert head.find("em").get_text() in ("mathematical", "transcription")
+        assert head.find("em", class_="lielib-kind").get_text() in ("mathematical", "transcription")
         assert len(entry.find_all("span", class_="math")) >= 2  # what it prints, what is right
     gallo = [e for e in entries if "§5.3, the sentence before eq. (237)" in e.get_text()]
     assert gallo, "the pilot chapter's erratum of Gallo §5.3 is missing"

@@ -305,7 +305,7 @@ class FillAppendices(SphinxPostTransform):
                 continue
             entry = nodes.container(classes=["lielib-erratum-entry"], ids=[f"erratum-{r['anchor']}"])
             head = _para(self.cite(r["source"]), nodes.Text(f", {r['where']} — "),
-                         nodes.emphasis(text=r["kind"]), nodes.Text(" — found in "),
+                         nodes.emphasis(text=r["kind"], classes=["lielib-kind"]), nodes.Text(" — found in "),
                          self.link(doc, r["anchor"], self.title(doc)))
             head["classes"].append("lielib-erratum-head")
             entry += head
@@ -314,9 +314,11 @@ class FillAppendices(SphinxPostTransform):
             for ev in r["evidence"] + r.get("support", []):
                 label = ("refutes the printed version" if ev["status"] == "refuted"
                          else f"checks the right version ({ev.get('formula')})")
-                err = _error_text(ev)
+                err = _error_text(ev) if ev.get("max_error") is not None else ""
                 item = nodes.list_item()
-                item += _para(self.link(doc, ev.get("entry_anchor") or ev["anchor"], label),
+                # The erratum shows its evidence; records from before entry anchors existed
+                # (a stale cache) link to the erratum itself.
+                item += _para(self.link(doc, ev.get("entry_anchor") or r["anchor"], label),
                               nodes.Text(f": {ev['what']}. {ev['how']}." + (f" {err.capitalize()}."
                                                                             if err else "")))
                 evidence += item

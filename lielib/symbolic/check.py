@@ -517,7 +517,8 @@ def agree(f, expr, args, fn, cases, *, tol=1e-12, dps=40, what=None, name=None):
     parts = "; ".join(f"{k}: {_fmt(v['max_error'])}" for k, v in per_case.items())
     how = (f"{name} against the formula evaluated with mpmath ({dps} digits) at {total} inputs "
            f"in {len(per_case)} groups, errors relative to max(1, |ref|) — {parts}")
-    return _finish(Verdict(F, "agreement", "numeric", what or F.name, how, worst[1], worst[2],
+    what = what or f"{name} against the formula, {total} random and near-singular inputs"
+    return _finish(Verdict(F, "agreement", "numeric", what, how, worst[1], worst[2],
                            passed, {"cases": per_case}))
 
 
