@@ -21,8 +21,10 @@ from math import isfinite, prod
 
 import numpy as np
 
-#: Batch elements per block in :func:`blocked`.
+#: Batch elements per block in :func:`blocked` (at most; fewer when the arguments of a block
+#: would take more than ``BLOCK_BYTES``, so that the passes over a block stay in cache).
 BLOCK = 16384
+BLOCK_BYTES = 1 << 20
 
 
 def _finite(a):
@@ -240,9 +242,10 @@ def unit(q, name, n, tol=1e-6):
     """``q`` as a (..., n) array of unit vectors (unit quaternions when n == 4)."""
     q = np.asarray(q, dtype=np.float64)
     if _fits(q, (n,)) and q.size:
-        # Fast test on the squared norms: |norm - 1| <= tol iff (1 - tol)^2 <= norm^2 <= (1 + tol)^2.
+        # Fast test on the squared norms (see unit_bounds); NaN and inf fail it.
         n2 = np.einsum("...i,...i->...", q, q)
-        if bool(n2.min() >= (1.0 - tol) ** 2) and bool(n2.max() <= (1.0 + tol) ** 2):
+        lo, hi = unit_bounds(tol)
+        if bool(n2.min() >= lo) and bool(n2.max() <= hi):
             return q
     q = array(q, name, (n,))
     norm = np.linalg.norm(q, axis=-1)
@@ -255,7 +258,7 @@ def unit(q, name, n, tol=1e-6):
 
 
 def unit_bounds(tol=1e-6):
-    """``((1 - tol)^2, (1 + tol)^2)``: the squared norms :func:`unit` accepts."""
+    """``((1 - tol)^2, (1 + tol)^2)``: ``|norm - 1| <= tol`` iff the squared norm lies between."""
     return (1.0 - tol) ** 2, (1.0 + tol) ** 2
 
 
@@ -292,7 +295,7 @@ class Work:
     reuse, so that a large batch does not map fresh memory for its temporaries every call.
 
     Use as ``with Work(m) as ws: ...``; the arrays must not be used after the ``with`` block.
-    The buffer grows to the largest need and is kept (a few MB for ``BLOCK`` elements); a
+    The buffer grows to the largest need and is kept (about 10 MB at ``BLOCK`` elements); a
     ``Work`` opened while another is open gets a buffer of its own.
     """
 
@@ -350,7 +353,7 @@ class Fresh:
 
 
 def blocked(kernel, arrays, trailing, out_trailing, validate, finite=()):
-    """Evaluate ``kernel`` over the broadcast batch of ``arrays`` in blocks of ``BLOCK``.
+    """Evaluate ``kernel`` over the broadcast batch of ``arrays`` in blocks (see ``BLOCK``).
 
     ``arrays`` are float64 arrays with object shapes ``trailing``; the result has shape
     ``batch + out_trailing``. ``kernel(*blocks, out, check, ws)`` gets each argument either as a
@@ -388,13 +391,14 @@ def blocked(kernel, arrays, trailing, out_trailing, validate, finite=()):
         else:
             flat.append(a.reshape((n,) + t) if len(b) != 1 else a)
     of = out.reshape((n,) + out_trailing) if len(batch) != 1 else out
+    size = max(BLOCK // 4, min(BLOCK, BLOCK_BYTES // (8 * sum(prod(t) for t in trailing))))
     check = True
-    for s in range(0, n, BLOCK):
-        e = min(s + BLOCK, n)
-        args = [a if w else a[s:e] for a, w in zip(flat, whole)] if n > BLOCK or any(whole) \
+    for s in range(0, n, size):
+        e = min(s + size, n)
+        args = [a if w else a[s:e] for a, w in zip(flat, whole)] if n > size or any(whole) \
             else flat
         with Work(e - s) as ws:
-            ok = kernel(*args, out=of[s:e] if n > BLOCK else of, check=check, ws=ws)
+            ok = kernel(*args, out=of[s:e] if n > size else of, check=check, ws=ws)
         if not ok:
             validate()
             check = False

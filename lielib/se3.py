@@ -50,8 +50,10 @@ _Q3 = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in 
 
 
 def _coefficient(theta, coeffs, closed_form):
-    return so3._coefficient(theta, coeffs, lambda t, out: np.copyto(out, closed_form(t)) or out,
-                            below=SERIES_BELOW_Q)
+    def closed(t, out):
+        out[...] = closed_form(t)
+        return out
+    return so3._coefficient(theta, coeffs, closed, below=SERIES_BELOW_Q)
 
 
 def _split(xi, name="xi"):
