@@ -17,8 +17,8 @@ other time / lielib time (so > 1 means lielib is faster):
 
 scipy's dual-quaternion row times ``from_dual_quat``, compose and ``as_dual_quat`` in both
 columns, as scipy has no dual-quaternion product. lielib and the scipy variants of a row are
-timed in turns (lielib, scipy, scipy, lielib, ...) and each time is the best of ``--repeats``
-turns, each turn long enough (>= 20 ms, by repeating the call) to be above the clock's
+timed in turns (one run of each per turn, ``--repeats`` turns) and each time is the best of its
+runs, each run long enough (>= 20 ms, by repeating the call) to be above the clock's
 resolution, so that a change of machine load affects all of them alike. Nothing is asserted;
 ``--quick`` uses small n for a smoke run.
 """
