@@ -14,7 +14,7 @@ Batched: leading dimensions broadcast, the trailing ``(4,)`` is the quaternion.
 
 import numpy as np
 
-from lielib import _check
+from lielib import _check, _kernels
 
 __all__ = [
     "multiply", "conjugate", "norm", "normalize", "inverse", "canonical",
@@ -186,12 +186,12 @@ def rotate(q, v):
         _unit(q)
         _check.array(v, "v", (3,))
 
-    return _check.blocked(_rotate_block, (q, v), ((4,), (3,)), (3,), validate, finite=(1,))
+    return _kernels.blocked(_rotate_block, (q, v), ((4,), (3,)), (3,), validate, finite=(1,))
 
 
 def _rotate_block(q, v, out, check, ws):
-    Q = _check.soa(q, 1, ws, cyclic=1)        # rows w, x, y, z, x, y: u = Q[1:6] is cyclic
-    V = _check.soa(v, 1, ws, cyclic=0)
+    Q = _kernels.soa(q, 1, ws, cyclic=1)        # rows w, x, y, z, x, y: u = Q[1:6] is cyclic
+    V = _kernels.soa(v, 1, ws, cyclic=0)
     sq = np.multiply(Q[:4], Q[:4], out=ws(4))
     n2 = np.add(sq[0], sq[1], out=sq[0])
     n2 += sq[2]
@@ -201,9 +201,9 @@ def _rotate_block(q, v, out, check, ws):
         if not (n2.min() >= lo and n2.max() <= hi):    # not unit, or NaN, or inf
             return False
     uv = ws(5)                                # u x v, cyclic
-    _check.cross(Q[1:6], V, ws, out=uv[:3])
+    _kernels.cross(Q[1:6], V, ws, out=uv[:3])
     uv[3:] = uv[:2]
-    res = _check.cross(Q[1:6], uv, ws)        # u x (u x v)
+    res = _kernels.cross(Q[1:6], uv, ws)        # u x (u x v)
     res += np.multiply(Q[0], uv[:3], out=ws(3))
     res *= np.divide(2.0, n2, out=n2)
     np.add(V[:3], res, out=out.T)

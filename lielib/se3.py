@@ -17,7 +17,7 @@ Sources: E. Gallo (2022), sections 6.3-6.4 (homogeneous matrix, exp, log), 6.8 (
 ``seeds/002_16dc2a4a14007e59.txt``.
 
 Speed. ``exp``, ``log``, ``compose`` and ``act`` run block by block on a "structure of arrays"
-copy of the batch (see :mod:`lielib._check`), with the SO(3) formulas of :mod:`lielib.so3` on
+copy of the batch (see :mod:`lielib._kernels`), with the SO(3) formulas of :mod:`lielib.so3` on
 columns and the translation parts as cross products (``J v = v + b phi x v + c phi x (phi x v)``
 instead of a matrix product).
 """
@@ -27,7 +27,7 @@ from math import factorial
 
 import numpy as np
 
-from . import _check, so3
+from . import _check, _kernels, so3
 
 __all__ = [
     "hat", "vee", "exp", "log", "adjoint",
@@ -99,14 +99,14 @@ def exp(xi):
     (..., 6) -> (..., 4, 4).
     """
     xi = np.asarray(xi, dtype=np.float64)
-    return _check.blocked(_exp_block, (xi,), ((6,),), (4, 4),
+    return _kernels.blocked(_exp_block, (xi,), ((6,),), (4, 4),
                           lambda: _check.array(xi, "xi", (6,)), finite=(0,))
 
 
 def _exp_block(xi, out, check, ws):
-    X = _check.soa(xi, 1, ws)
-    rho, phi = _check.cyclic(X[:3], ws), _check.cyclic(X[3:], ws)
-    theta2 = _check.norm2(phi, ws)
+    X = _kernels.soa(xi, 1, ws)
+    rho, phi = _kernels.cyclic(X[:3], ws), _kernels.cyclic(X[3:], ws)
+    theta2 = _kernels.norm2(phi, ws)
     a, b = so3._rodrigues_coefficients(theta2, ws)
     T = ws(4, 4)
     T[:3, :3] = so3._exp_soa(phi, theta2, ws, (a, b)).reshape(T[:3, :3].shape)
@@ -122,12 +122,12 @@ _E4 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
 
 def _jl_times(phi, v, b, c, ws, out):
     """``J_l(phi) v = v + b phi x v + c phi x (phi x v)`` on columns (``phi``, ``v`` cyclic,
-    see :func:`lielib._check.cyclic`); ``b, c = (1 - cos t)/t^2, (t - sin t)/t^3`` for ``J_l``,
+    see :func:`lielib._kernels.cyclic`); ``b, c = (1 - cos t)/t^2, (t - sin t)/t^3`` for ``J_l``,
     ``-1/2, 1/t^2 - cot(t/2)/(2t)`` for its inverse (Gallo 2022, Table 8)."""
     pv = ws(5)
-    _check.cross(phi, v, ws, out=pv[:3])
+    _kernels.cross(phi, v, ws, out=pv[:3])
     pv[3:] = pv[:2]
-    ppv = _check.cross(phi, pv, ws)
+    ppv = _kernels.cross(phi, pv, ws)
     ppv *= c
     np.multiply(pv[:3], b, out=out)
     out += v[:3]
@@ -157,7 +157,7 @@ def log(T, tol=POSE_TOL):
         np.copyto(out, Y.T)
         return True
 
-    return _check.blocked(block, (T,), ((4, 4),), (6,), lambda: _check.pose_exact(T, "T", tol))
+    return _kernels.blocked(block, (T,), ((4, 4),), (6,), lambda: _check.pose_exact(T, "T", tol))
 
 
 def adjoint(T, tol=POSE_TOL):
@@ -276,7 +276,7 @@ def compose(T1, T2, tol=POSE_TOL):
         np.copyto(out, P.transpose(2, 0, 1))
         return True
 
-    return _check.blocked(block, (T1, T2), ((4, 4), (4, 4)), (4, 4), validate)
+    return _kernels.blocked(block, (T1, T2), ((4, 4), (4, 4)), (4, 4), validate)
 
 
 def inverse(T, tol=POSE_TOL):
@@ -311,7 +311,7 @@ def act(T, p, tol=POSE_TOL):
         np.add(x, S[:3, 3], out=out.T)
         return True
 
-    return _check.blocked(block, (T, p), ((4, 4), (3,)), (3,), validate, finite=(1,))
+    return _kernels.blocked(block, (T, p), ((4, 4), (3,)), (3,), validate, finite=(1,))
 
 
 def from_rt(R, t, tol=POSE_TOL):

@@ -26,8 +26,8 @@ the closed form above it; the thresholds are chosen so that both sides are accur
 ``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
 
 Speed. ``exp``, ``log`` and the rotation checks run block by block on a "structure of arrays"
-copy of the batch (:func:`lielib._check.blocked`); the ``_*_soa`` functions below are the same
-formulas on arrays whose batch axis is last, and :mod:`lielib.se3` builds on them.
+copy of the batch (:func:`lielib._kernels.blocked`); the ``_*_soa`` functions below are the
+same formulas on arrays whose batch axis is last, and :mod:`lielib.se3` builds on them.
 """
 
 from fractions import Fraction
@@ -35,7 +35,7 @@ from math import factorial, isfinite
 
 import numpy as np
 
-from . import _check
+from . import _check, _kernels
 
 __all__ = [
     "hat", "vee", "exp", "log", "adjoint",
@@ -96,7 +96,7 @@ def _series(theta2, coeffs, out=None):
 
 def _work(ws, x):
     # The Work of a block kernel, or fresh arrays shaped like x outside blocks.
-    return _check.Fresh(np.shape(x)) if ws is None else ws
+    return _kernels.Fresh(np.shape(x)) if ws is None else ws
 
 
 def _flags(ws, like):
@@ -217,14 +217,14 @@ def exp(w):
     w = np.asarray(w, dtype=np.float64)
 
     def block(wb, out, check, ws):
-        W = _check.soa(wb, 1, ws)
-        theta2 = _check.norm2(W, ws)
+        W = _kernels.soa(wb, 1, ws)
+        theta2 = _kernels.norm2(W, ws)
         if check and not isfinite(np.add.reduce(theta2)):  # NaN or inf in w (or an overflow)
             return False
         np.copyto(out.reshape(-1, 9), _exp_soa(W, theta2, ws).T)
         return True
 
-    return _check.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)))
+    return _kernels.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)))
 
 
 def _exp_soa(w, theta2, ws, coefficients=None):
@@ -269,13 +269,13 @@ def log(R, tol=ROTATION_TOL):
     R = np.asarray(R, dtype=np.float64)
 
     def block(Rb, out, check, ws):
-        S = _check.soa(Rb, 2, ws, cyclic=0)
+        S = _kernels.soa(Rb, 2, ws, cyclic=0)
         if check and not _check.rotation_accepts(S, tol, ws):
             return False
         _log_soa(S, ws, out=out.T)
         return True
 
-    return _check.blocked(block, (R,), ((3, 3),), (3,),
+    return _kernels.blocked(block, (R,), ((3, 3),), (3,),
                           lambda: _check.rotation_exact(R, "R", tol))
 
 
@@ -287,7 +287,7 @@ def _log_soa(S, ws, out=None):
     np.subtract(S[0, 2], S[2, 0], out=a[1])
     np.subtract(S[1, 0], S[0, 1], out=a[2])
     a *= 0.5                                                 # sin(theta) n
-    s = _check.norm2(a, ws)
+    s = _kernels.norm2(a, ws)
     np.sqrt(s, out=s)
     c = np.add(S[0, 0], S[1, 1], out=ws())
     c += S[2, 2]
@@ -308,11 +308,11 @@ def _log_soa(S, ws, out=None):
     np.copyto(col, sym[:, 1], where=np.greater_equal(d[1], d[2], out=_flags(ws, c)))
     np.copyto(col, sym[:, 0], where=first)
     # In the cos < 0 branch |col| >= (1 - cos) / sqrt(3) > 0.57; elsewhere only guard 0/0.
-    scale = _check.norm2(col, ws)
+    scale = _kernels.norm2(col, ws)
     np.sqrt(scale, out=scale)
     np.maximum(scale, 1e-300, out=scale)
     np.divide(theta, scale, out=scale)
-    np.negative(scale, out=scale, where=np.less(_check.dot(col, a, ws), 0.0, out=_flags(ws, c)))
+    np.negative(scale, out=scale, where=np.less(_kernels.dot(col, a, ws), 0.0, out=_flags(ws, c)))
     # theta / sin(theta) = theta / |a| for cos >= 0 (no 0/0: theta = 0 where |a| = 0 there).
     np.maximum(s, 1e-300, out=s)
     ratio = np.divide(theta, s, out=s)

@@ -1,4 +1,5 @@
-"""Tests of lielib's blocked evaluation and fast argument checks (lielib._check).
+"""Tests of lielib's blocked evaluation (lielib._kernels) and fast argument checks
+(lielib._check).
 
 The hot functions cut a batch into blocks and accept arguments by a fast sufficient test,
 falling back to the full test; these tests make the blocks tiny so that every path runs.
@@ -7,13 +8,13 @@ falling back to the full test; these tests make the blocks tiny so that every pa
 import numpy as np
 import pytest
 
-from lielib import _check, quaternion, se3, so3
+from lielib import _check, _kernels, quaternion, se3, so3
 
 
 @pytest.fixture
 def tiny_blocks(monkeypatch):
-    monkeypatch.setattr(_check, "BLOCK", 4)
-    monkeypatch.setattr(_check, "BLOCK_BYTES", 0)   # blocks of BLOCK // 4 = 1 element
+    monkeypatch.setattr(_kernels, "BLOCK", 4)
+    monkeypatch.setattr(_kernels, "BLOCK_BYTES", 0)   # blocks of BLOCK // 4 = 1 element
 
 
 def rotate_ref(q, v):
@@ -36,8 +37,8 @@ def test_blocks_equal_one_block(shape, rng, monkeypatch):
              lambda: se3.log(T), lambda: se3.compose(T, T), lambda: se3.act(T, v),
              lambda: quaternion.rotate(q, v)]
     whole = [f() for f in calls]
-    monkeypatch.setattr(_check, "BLOCK", 4)
-    monkeypatch.setattr(_check, "BLOCK_BYTES", 0)
+    monkeypatch.setattr(_kernels, "BLOCK", 4)
+    monkeypatch.setattr(_kernels, "BLOCK_BYTES", 0)
     for f, ref in zip(calls, whole):
         out = f()
         assert out.shape == ref.shape
@@ -112,7 +113,7 @@ def test_fast_rotation_test_implies_the_full_one(rng):
     R = R + rng.normal(size=R.shape) * np.logspace(-9, -5, 20000)[:, None, None]
     S = np.moveaxis(R, 0, -1)
     S = np.concatenate([S, S[:2]])
-    E = _check.rotation_bound(S, np.empty((6, len(R))), _check.Fresh(len(R)))
+    E = _check.rotation_bound(S, np.empty((6, len(R))), _kernels.Fresh(len(R)))
     fast = np.abs(E).max(axis=0) <= _check.fast_tol(tol)
     err, det = _check.rotation_error(R)
     assert fast.sum() > 1000 and (~fast).sum() > 1000
@@ -120,9 +121,9 @@ def test_fast_rotation_test_implies_the_full_one(rng):
 
 
 def test_work_buffers_are_reused_and_nest():
-    with _check.Work(5) as ws:
+    with _kernels.Work(5) as ws:
         a = ws(3)
-        with _check.Work(5) as inner:       # a nested Work gets a buffer of its own
+        with _kernels.Work(5) as inner:       # a nested Work gets a buffer of its own
             b = inner(3)
             b[...] = 2.0
         a[...] = 1.0
