@@ -13,9 +13,10 @@ Conventions (the book's conventions page states them all):
 * leading dimensions broadcast, trailing dimensions are the object; float64 throughout.
 
 Propagation is first order, ``S_out = J S_in J^T``, with the Jacobians of Gallo (2022), Table 1
-and Table 16 (``jac_compose``, ``jac_inverse``, ``jac_act``, ``jac_chain``), except
-:func:`compose_fourth_order`, the fourth-order compounding of Barfoot and Furgale (2014).
-Sample statistics: :func:`sample`, the group mean :func:`mean`, :func:`covariance`,
+and Table 16 (``jac_compose``, ``jac_inverse``, ``jac_act``, ``jac_act_inverse``, ``jac_plus``,
+``jac_minus``, ``jac_chain``), except :func:`compose_fourth_order` and
+:func:`fourth_order_chain`, the fourth-order compounding of Barfoot and Furgale (2014).
+Sample statistics: :func:`sample`, :func:`chain_samples`, the group mean :func:`mean`, :func:`covariance`,
 :func:`mahalanobis` and the chi-square :func:`coverage` test.
 
 Sources: E. Gallo (2022), sections 4.3.5 (local and global covariance, eqs. 151-158), 4.4 and
@@ -35,9 +36,9 @@ from . import _check, se3, so3
 
 __all__ = [
     "to_left", "to_right", "fourth_order_terms",
-    "jac_compose", "jac_inverse", "jac_act", "jac_chain",
-    "compose", "inverse", "act", "chain", "compose_fourth_order",
-    "sample", "mean", "covariance", "mahalanobis", "coverage",
+    "jac_compose", "jac_inverse", "jac_act", "jac_act_inverse", "jac_plus", "jac_minus",
+    "jac_chain", "compose", "inverse", "act", "chain", "compose_fourth_order",
+    "fourth_order_chain", "sample", "chain_samples", "mean", "covariance", "mahalanobis", "coverage",
     "GaussianPose", "CoverageResult", "ConvergenceError",
 ]
 
@@ -68,6 +69,10 @@ class _Group:
     exp: Callable
     log: Callable
     adjoint: Callable
+    jac_right: Callable
+    jac_left: Callable
+    jac_right_inv: Callable
+    jac_left_inv: Callable
 
     def inverse(self, T):
         if self.size == 3:
@@ -75,8 +80,10 @@ class _Group:
         return se3.inverse(T)
 
 
-_SO3 = _Group("SO(3)", 3, 3, _check.rotation, so3.exp, so3.log, so3.adjoint)
-_SE3 = _Group("SE(3)", 4, 6, _check.pose, se3.exp, se3.log, se3.adjoint)
+_SO3 = _Group("SO(3)", 3, 3, _check.rotation, so3.exp, so3.log, so3.adjoint,
+              so3.jac_right, so3.jac_left, so3.jac_right_inv, so3.jac_left_inv)
+_SE3 = _Group("SE(3)", 4, 6, _check.pose, se3.exp, se3.log, se3.adjoint,
+              se3.jac_right, se3.jac_left, se3.jac_right_inv, se3.jac_left_inv)
 
 
 def _group(T, name):
@@ -222,6 +229,76 @@ def jac_act(T, p, side="right"):
     J_T[..., :3] = R if side == "right" else np.eye(3)
     J_T[..., 3:] = J_phi
     return J_T, J_p
+
+
+def jac_act_inverse(T, p, side="right"):
+    """Jacobians ``(J_T, J_p)`` of the point ``T^-1 . p`` (``R^T (p - t)``, or ``R^T p``).
+
+    SE(3), Gallo (2022) Table 16: right ``J_T = [-I, hat(R^T (p - t))]``, left
+    ``J_T = [-R^T, R^T hat(p)]``; SO(3), Table 8: right ``hat(R^T p)``, left ``R^T hat(p)``.
+    ``J_p = R^T`` on both sides. Shapes (..., 3, d) and (..., 3, 3).
+    """
+    side = _side(side)
+    G = _group(T, "T")
+    T = G.check(T, "T")
+    p = _check.array(p, "p", (3,))
+    shape = _batch(T.shape[:-2], p.shape[:-1], names=("T", "p"))
+    Rt = _t(T[..., :3, :3])
+    if side == "right":
+        q = p - T[..., :3, 3] if G is _SE3 else p
+        J_phi = so3.hat((Rt @ q[..., None])[..., 0])
+    else:
+        J_phi = Rt @ so3.hat(p)
+    J_p = np.broadcast_to(Rt, shape + (3, 3))
+    if G is _SO3:
+        return np.broadcast_to(J_phi, shape + (3, 3)), J_p
+    J_T = np.zeros(shape + (3, 6))
+    J_T[..., :3] = -np.eye(3) if side == "right" else -Rt
+    J_T[..., 3:] = J_phi
+    return J_T, J_p
+
+
+def _element_and_tangent(X, tau):
+    G = _group(X, "X")
+    X = G.check(X, "X")
+    tau = _check.array(tau, "tau", (G.dim,))
+    _batch(X.shape[:-2], tau.shape[:-1], names=("X", "tau"))
+    return G, X, tau
+
+
+def jac_plus(X, tau, side="right"):
+    """Jacobians ``(J_X, J_tau)`` of plus, with the output perturbed on the same ``side``.
+
+    Right, ``X (+) tau = X Exp(tau)``: ``J_X = Ad_Exp(tau)^-1``, ``J_tau = J_r(tau)``.
+    Left, ``tau [+] X = Exp(tau) X``: ``J_X = Ad_Exp(tau)``, ``J_tau = J_l(tau)``.
+    Gallo (2022) Table 1, rows 13-16. Shapes (..., d, d).
+    """
+    side = _side(side)
+    G, X, tau = _element_and_tangent(X, tau)
+    shape = _batch(X.shape[:-2], tau.shape[:-1], names=("X", "tau")) + (G.dim, G.dim)
+    if side == "right":
+        J_X, J_tau = G.adjoint(G.exp(-tau)), G.jac_right(tau)
+    else:
+        J_X, J_tau = G.adjoint(G.exp(tau)), G.jac_left(tau)
+    return np.broadcast_to(J_X, shape), np.broadcast_to(J_tau, shape)
+
+
+def jac_minus(X, Y, side="right"):
+    """Jacobians ``(J_X, J_Y)`` of minus, each input perturbed on ``side``.
+
+    Right, ``tau = Y (-) X = Log(X^-1 Y)``: ``J_X = -J_l^-1(tau)``, ``J_Y = J_r^-1(tau)``.
+    Left, ``tau = Y [-] X = Log(Y X^-1)``: ``J_X = -J_r^-1(tau)``, ``J_Y = J_l^-1(tau)``.
+    The argument order is that of ``so3.minus(X, Y)`` and ``se3.minus(X, Y)``.
+    Gallo (2022) Table 1, rows 17-20. Shapes (..., d, d).
+    """
+    side = _side(side)
+    G = _group(X, "X")
+    X, Y = G.check(X, "X"), _group_check(G, Y, "Y")
+    _batch(X.shape[:-2], Y.shape[:-2], names=("X", "Y"))
+    tau = _minus(G, X, Y, side)
+    if side == "right":
+        return -G.jac_left_inv(tau), G.jac_right_inv(tau)
+    return -G.jac_right_inv(tau), G.jac_left_inv(tau)
 
 
 def jac_chain(Ts, side="right"):
@@ -436,6 +513,25 @@ def compose_fourth_order(T1, S1, T2, S2, side="left"):
     return T, (to_right(T, S) if side == "right" else S)
 
 
+def fourth_order_chain(Ts, Ss, side="right"):
+    """Mean and covariance of ``T_1 T_2 ... T_n`` to fourth order, independent links.
+
+    Compounds link by link, ``((T_1 T_2) T_3) ...``, with :func:`compose_fourth_order`; ``Ss``
+    holds one covariance per link, all on ``side`` (right by default, like :func:`chain`; the
+    result is on the same side). A chain of two links is :func:`compose_fourth_order`.
+    """
+    side = _side(side)
+    G, Ts = _links(Ts)
+    Ss = list(Ss)
+    if len(Ss) != len(Ts):
+        raise ValueError(f"Ss must hold one covariance per link: {len(Ts)} links, "
+                         f"{len(Ss)} covariances")
+    T, S = _mean_and_cov(Ts[0], Ss[0], "Ts[0]", "Ss[0]", group=G)[1:]
+    for k in range(1, len(Ts)):
+        T, S = compose_fourth_order(T, S, Ts[k], Ss[k], side)
+    return T, S
+
+
 # ---------------------------------------------------------------------------------------------
 # Sampling and sample statistics
 
@@ -460,6 +556,25 @@ def sample(T, S, n, rng, side="right"):
     z = rng.standard_normal((int(n),) + batch + (G.dim,))
     E = G.exp((L @ z[..., None])[..., 0])
     return T @ E if side == "right" else E @ T
+
+
+def chain_samples(Ts, xi, side="right"):
+    """The chain ``T_1 T_2 ... T_n`` with link errors ``xi``, stacked ``(xi_1, ..., xi_n)``.
+
+    Right: ``T_1 Exp(xi_1) T_2 Exp(xi_2) ... T_n Exp(xi_n)``; left:
+    ``Exp(xi_1) T_1 ... Exp(xi_n) T_n``. ``xi`` has shape (..., n d), e.g. (m, n d) for ``m``
+    draws from the joint covariance of :func:`chain` (``S_joint``); returns (..., k, k).
+    """
+    side = _side(side)
+    G, Ts = _links(Ts)
+    d = G.dim
+    xi = _check.array(xi, "xi", (len(Ts) * d,))
+    out = None
+    for k, T in enumerate(Ts):
+        E = G.exp(xi[..., k * d:(k + 1) * d])
+        F = T @ E if side == "right" else E @ T
+        out = F if out is None else out @ F
+    return out
 
 
 def mean(Ts, tol=1e-12, max_iter=100, T0=None):

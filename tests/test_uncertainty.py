@@ -131,6 +131,49 @@ def test_jacobians_match_finite_differences(rng, group, side):
     np.testing.assert_allclose(J, numeric_jacobian(perturbed_chain, 3 * d), atol=1e-8)
 
 
+@pytest.mark.parametrize("group", GROUPS)
+@pytest.mark.parametrize("side", SIDES)
+def test_plus_minus_and_inverse_action_jacobians_match_finite_differences(rng, group, side):
+    d = dim(group)
+    X, Y = element(rng, group), element(rng, group)
+    tau = minus(group, X, Y, side)
+    p = rng.standard_normal(3)
+    Gp = G(group)
+
+    def plus_(A, t):                       # X (+) tau (right) or tau [+] X (left)
+        return plus(group, A, t, side)
+
+    J_X, J_tau = u.jac_plus(X, tau, side)
+    out = plus_(X, tau)
+    np.testing.assert_allclose(J_X, numeric_jacobian(
+        lambda e: minus(group, out, plus_(plus_(X, e), tau), side), d), atol=1e-8)
+    np.testing.assert_allclose(J_tau, numeric_jacobian(
+        lambda e: minus(group, out, plus_(X, tau + e), side), d), atol=1e-8)
+
+    J_X, J_Y = u.jac_minus(X, Y, side)
+    np.testing.assert_allclose(J_X, numeric_jacobian(
+        lambda e: minus(group, plus_(X, e), Y, side), d), atol=1e-7)
+    np.testing.assert_allclose(J_Y, numeric_jacobian(
+        lambda e: minus(group, X, plus_(Y, e), side), d), atol=1e-7)
+    np.testing.assert_allclose(J_tau @ J_Y, np.eye(d), atol=1e-12)   # Y = X (+) tau
+    np.testing.assert_allclose(u.jac_minus(X, X, side)[1], np.eye(d), atol=1e-12)
+
+    def inverse_point(M, q):
+        y = Gp.act(np.linalg.inv(M), q) if group == "SE3" else M.T @ q
+        return y
+
+    J_T, J_p = u.jac_act_inverse(X, p, side)
+    assert J_T.shape == (3, d) and J_p.shape == (3, 3)
+    np.testing.assert_allclose(J_T, numeric_jacobian(
+        lambda e: inverse_point(plus_(X, e), p), d), atol=1e-8)
+    np.testing.assert_allclose(J_p, numeric_jacobian(lambda e: inverse_point(X, p + e), 3),
+                               atol=1e-8)
+    # The action of T^-1 is that of the inverse element: J_T = J_act(T^-1) jac_inverse(T).
+    Xi = np.linalg.inv(X)
+    np.testing.assert_allclose(J_T, u.jac_act(Xi, p, side)[0] @ u.jac_inverse(X, side),
+                               atol=1e-12)
+
+
 def test_jacobians_are_the_rows_of_gallo_table_16(rng):
     """Closed forms of Gallo (2022) Table 16 in (rho, phi) order, written out independently."""
     T, N = element(rng, "SE3"), element(rng, "SE3")
@@ -244,6 +287,56 @@ def test_chain_against_monte_carlo(rng, group, side):
     np.testing.assert_allclose(u.chain(Ts[:2], Ss[:2], side)[1],
                                u.compose(Ts[0], Ss[0], Ts[1], Ss[1], side)[1],
                                rtol=1e-12, atol=1e-18)
+
+
+@pytest.mark.parametrize("group", GROUPS)
+@pytest.mark.parametrize("side", SIDES)
+def test_chain_samples_have_the_first_order_covariance_of_chain(rng, group, side):
+    d = dim(group)
+    Ts = [element(rng, group) for _ in range(3)]
+    Ss = [random_cov(rng, d, SIGMA) for _ in range(3)]
+    T, S = u.chain(Ts, Ss, side)
+    # No error is the nominal chain; one error is the product written out.
+    np.testing.assert_allclose(u.chain_samples(Ts, np.zeros(3 * d), side), T, atol=1e-14)
+    x = 0.1 * rng.standard_normal(3 * d)
+    links = [plus(group, Tk, x[k * d:(k + 1) * d], side) for k, Tk in enumerate(Ts)]
+    np.testing.assert_allclose(u.chain_samples(Ts, x, side), links[0] @ links[1] @ links[2],
+                               atol=1e-14)
+    # Statistics: the second moments of the tip error against chain(), within the Bonferroni
+    # z bound of the Monte Carlo standard errors (the O(sigma^2) bias is far below them).
+    S_joint = np.zeros((3 * d, 3 * d))
+    for k, Sk in enumerate(Ss):
+        S_joint[k * d:(k + 1) * d, k * d:(k + 1) * d] = Sk
+    xi = rng.multivariate_normal(np.zeros(3 * d), S_joint, size=N_MC)
+    samples = u.chain_samples(Ts, xi, side)
+    assert samples.shape == (N_MC,) + T.shape
+    err = minus(group, T, samples, side)
+    assert_mc(err, S)
+    assert_mc_rejects(err, sum(Ss))            # the links' covariances without the adjoints
+
+
+@pytest.mark.parametrize("group", GROUPS)
+@pytest.mark.parametrize("side", SIDES)
+def test_fourth_order_chain_compounds_link_by_link(rng, group, side):
+    d = dim(group)
+    Ts = [element(rng, group) for _ in range(3)]
+    Ss = [random_cov(rng, d, 0.2) for _ in range(3)]
+    # Two links are compose_fourth_order; three are two compositions in turn.
+    T2, S2 = u.fourth_order_chain(Ts[:2], Ss[:2], side)
+    T2_ref, S2_ref = u.compose_fourth_order(Ts[0], Ss[0], Ts[1], Ss[1], side)
+    np.testing.assert_allclose(T2, T2_ref, atol=1e-15)
+    np.testing.assert_allclose(S2, S2_ref, rtol=1e-13, atol=1e-16)
+    T3, S3 = u.fourth_order_chain(Ts, Ss, side)
+    T3_ref, S3_ref = u.compose_fourth_order(T2_ref, S2_ref, Ts[2], Ss[2], side)
+    np.testing.assert_allclose(T3, T3_ref, atol=1e-15)
+    np.testing.assert_allclose(S3, S3_ref, rtol=1e-13, atol=1e-16)
+    # At small sigma the fourth-order terms vanish like sigma^4 against chain()'s sigma^2.
+    small = [1e-4 * Sk for Sk in Ss]
+    _, S_first = u.chain(Ts, small, side)
+    _, S_fourth = u.fourth_order_chain(Ts, small, side)
+    assert np.max(np.abs(S_fourth - S_first)) < 1e-4 * np.max(np.abs(S_first))
+    with pytest.raises(ValueError, match="one covariance per link"):
+        u.fourth_order_chain(Ts, Ss[:2], side)
 
 
 @pytest.mark.parametrize("side", SIDES)
