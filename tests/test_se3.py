@@ -7,6 +7,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 from scipy.spatial.transform import RigidTransform, Rotation
 
+from tests.numeric import assert_close, central_difference, to_np
+
 from lielib import se3, so3
 
 # Series/closed-form thresholds: 1 (SO(3) coefficients) and 2 (Q coefficients); pi branch.
@@ -57,16 +59,8 @@ def mp_series_jacobian(ad, sign):
     return total
 
 
-def to_np(M):
-    return np.array(M.tolist(), dtype=np.float64)
-
-
 def mp_float(v):
     return [mp.mpf(float(x)) for x in v]
-
-
-def assert_close(actual, ref, rtol=1e-12, atol=1e-15):
-    np.testing.assert_allclose(actual, ref, rtol=rtol, atol=atol)
 
 
 @pytest.mark.parametrize("angle", ANGLES)
@@ -169,11 +163,6 @@ def test_jacobian_identities(xi):
     assert_close(Jr @ se3.jac_right_inv(xi), np.eye(6), atol=1e-13)
     assert_close(Jl @ se3.jac_left_inv(xi), np.eye(6), atol=1e-13)
     assert_close(se3.adjoint(se3.exp(xi)), Jl @ se3.jac_right_inv(xi), atol=1e-12)
-
-
-def central_difference(f, x, h=1e-6):
-    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]
-    return np.stack(cols, axis=-1)
 
 
 @given(twists(max_angle=3.0))

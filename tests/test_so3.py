@@ -8,6 +8,8 @@ from hypothesis import strategies as st
 from scipy import stats
 from scipy.spatial.transform import Rotation
 
+from tests.numeric import assert_close, central_difference, to_np
+
 from lielib import so3
 
 # Angles that exercise the series (< 1), both sides of the series threshold and of the switch
@@ -55,14 +57,6 @@ def mp_series_jacobian(ad, sign):
         term = term * (sign * ad) / (k + 1)
         total += term
     return total
-
-
-def to_np(M):
-    return np.array(M.tolist(), dtype=np.float64)
-
-
-def assert_close(actual, ref, rtol=1e-12, atol=1e-15):
-    np.testing.assert_allclose(actual, ref, rtol=rtol, atol=atol)
 
 
 @pytest.mark.parametrize("axis", AXES)
@@ -167,11 +161,6 @@ def test_jacobian_identities(w):
     assert_close(Jr @ so3.jac_right_inv(w), np.eye(3), atol=1e-13)
     assert_close(Jl @ so3.jac_left_inv(w), np.eye(3), atol=1e-13)
     assert_close(so3.adjoint(so3.exp(w)), Jl @ so3.jac_right_inv(w), atol=1e-13)
-
-
-def central_difference(f, x, h=1e-6):
-    cols = [(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(len(x))]
-    return np.stack(cols, axis=-1)
 
 
 @given(rotation_vectors(max_angle=3.0))
