@@ -208,3 +208,143 @@ def quaternion_to_xyzw(q):
 def quaternion_from_xyzw(q):
     """Scalar-last ``(x, y, z, w)`` to lielib's scalar-first ``(w, x, y, z)``. (..., 4) -> (..., 4)."""
     return quaternion.from_scalar_last(q)
+
+
+# ---------------------------------------------------------------------------------------------
+# The passport: each library's conventions, probed from the library itself where it installs
+
+
+_PROBE_ANGLE = 0.4  # a rotation about z by 0.4 rad: cos(0.2) = 0.980..., sin(0.2) = 0.198...
+
+
+def probe_quaternion_order(quat_of_rz):
+    """Where the scalar ``cos(a/2)`` of a rotation by ``a`` about z lands in a library's
+    quaternion (``quat_of_rz(a)`` returns its 4 numbers): "scalar first" or "scalar last"."""
+    q = np.asarray(quat_of_rz(_PROBE_ANGLE), dtype=float)
+    scalar = np.cos(_PROBE_ANGLE / 2)
+    if abs(abs(q[0]) - scalar) < 1e-12:
+        return "scalar first (w, x, y, z)"
+    if abs(abs(q[3]) - scalar) < 1e-12:
+        return "scalar last (x, y, z, w)"
+    raise ValueError(f"the probe quaternion {q} is neither scalar first nor scalar last")
+
+
+def probe_tangent_order(exp_of_tangent):
+    """Which half of a library's SE(3) tangent is the rotation: compares its exponential of a
+    6-vector with lielib's ``se3.exp`` of the vector and of its halves swapped."""
+    from . import se3
+
+    xi = np.array([0.3, -0.2, 0.5, 0.1, 0.7, -0.4])
+    T = np.asarray(exp_of_tangent(xi), dtype=float)
+    if np.allclose(T, se3.exp(xi), atol=1e-12):
+        return "(rho, phi): translation first"
+    if np.allclose(T, se3.exp(np.r_[xi[3:], xi[:3]]), atol=1e-12):
+        return "(phi, rho): rotation first"
+    raise ValueError("the probe exponential matches neither tangent order")
+
+
+def probe_perturbation_side(perturb, exp_of_tangent):
+    """Whether a library's ``perturb(T, xi)`` is ``T Exp(xi)`` (right) or ``Exp(xi) T`` (left),
+    with the library's own exponential ``exp_of_tangent``."""
+    from . import se3
+
+    T = se3.exp(np.array([0.5, 1.0, -0.3, 0.6, -0.2, 0.9]))
+    xi = np.array([0.1, -0.3, 0.2, 0.05, 0.1, -0.2])
+    got, E = np.asarray(perturb(T, xi), dtype=float), np.asarray(exp_of_tangent(xi), dtype=float)
+    if np.allclose(got, T @ E, atol=1e-12):
+        return "right (local): T Exp(xi)"
+    if np.allclose(got, E @ T, atol=1e-12):
+        return "left (global): Exp(xi) T"
+    raise ValueError("the probe perturbation is neither right nor left")
+
+
+def passport():
+    """One row per library: quaternion order, tangent order, perturbation side of covariances
+    and Jacobians, active or passive, Euler sequence naming, and whether the row was probed
+    here or is taken from the library's documentation.
+
+    Tested rows are computed by the probes above from the installed libraries, so a library
+    that changes a convention changes the table (and fails tests/test_interop.py)."""
+    import gtsam
+    from pytransform3d import rotations as pr
+    from pytransform3d import transformations as pt
+    from pytransform3d import uncertainty as pu
+    from scipy.spatial.transform import RigidTransform, Rotation
+
+    from . import quaternion, se3
+
+    def rz_scipy(a):
+        return Rotation.from_rotvec([0.0, 0.0, a]).as_quat()
+
+    def rz_gtsam_storage(a):
+        return gtsam.Rot3.Rz(a).toQuaternion().coeffs()
+
+    def rz_pt3d(a):
+        return pr.quaternion_from_matrix(Rotation.from_rotvec([0, 0, a]).as_matrix())
+
+    def rz_lielib(a):
+        return quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), a)
+
+    def pt3d_side():
+        # All of the uncertainty on the first pose A2B, none on B2C: a global (left) noise is
+        # moved by Ad of B2C, a local (right) one would come through unchanged.
+        T1, T2 = se3.exp(np.array([[0.5, 1.0, -0.3, 0.6, -0.2, 0.9],
+                                   [-0.4, 0.2, 0.8, -0.7, 0.3, 0.1]]))
+        S = np.diag([1.0, 2.0, 3.0, 4.0, 5.0, 6.0])
+        _, got = pu.concat_globally_uncertain_transforms(T1, S, T2, np.zeros((6, 6)))
+        ad = SWAP_HALVES @ se3.adjoint(T2) @ SWAP_HALVES.T  # Ad in (omega, v) order
+        if np.allclose(got, ad @ S @ ad.T, rtol=1e-12):
+            return "left (global): Exp(xi) T"
+        if np.allclose(got, S, rtol=1e-12):
+            return "right (local): T Exp(xi)"
+        raise ValueError("pytransform3d's concatenation is neither left nor right")
+
+    rows = [
+        dict(library="lielib", quaternion=probe_quaternion_order(rz_lielib),
+             tangent=probe_tangent_order(se3.exp),
+             side=probe_perturbation_side(lambda T, x: se3.compose(T, se3.exp(x)), se3.exp)
+             + "; `_left` variants", action="active", euler="scipy's: 'xyz' extrinsic, "
+             "'XYZ' intrinsic", status="tested"),
+        dict(library="scipy", quaternion=probe_quaternion_order(rz_scipy)
+             + " by default; scalar_first=True gives (w, x, y, z)",
+             tangent=probe_tangent_order(
+                 lambda x: RigidTransform.from_exp_coords(x).as_matrix()),
+             side="no covariances or Jacobians", action="active (Rotation.apply)",
+             euler="'xyz' extrinsic, 'XYZ' intrinsic", status="tested"),
+        dict(library="GTSAM", quaternion="Rot3.Quaternion(w, x, y, z); toQuaternion()"
+             ".coeffs() " + probe_quaternion_order(rz_gtsam_storage) + " (Eigen storage)",
+             tangent=probe_tangent_order(lambda x: gtsam.Pose3.Expmap(x).matrix()),
+             side=probe_perturbation_side(
+                 lambda T, x: gtsam.Pose3(T).retract(x).matrix(),
+                 lambda x: gtsam.Pose3.Expmap(x).matrix()) + "; Marginals in the same",
+             action="active", euler="Rot3.RzRyRx(x, y, z) = Rz Ry Rx, Rot3.Ypr(y, p, r)",
+             status="tested"),
+        dict(library="pytransform3d", quaternion=probe_quaternion_order(rz_pt3d),
+             tangent=probe_tangent_order(pt.transform_from_exponential_coordinates),
+             side=pt3d_side() + " in concat_globally_uncertain_transforms",
+             action="active", euler="matrix_from_euler(e, i, j, k, extrinsic)",
+             status="tested"),
+    ]
+    rows += DOCUMENTED
+    return rows
+
+
+#: Libraries that do not install here: what their documentation states (not tested).
+DOCUMENTED = [
+    dict(library="Sophus", quaternion="Eigen storage (x, y, z, w); constructor (w, x, y, z)",
+         tangent="(upsilon, omega): translation first (SE3::exp)",
+         side="no covariances; Dx_this_mul_exp_x_at_0: right", action="active",
+         euler="none", status="documented, not tested (strasdat/Sophus, se3.hpp)"),
+    dict(library="manif", quaternion="Eigen storage (x, y, z, w)",
+         tangent="(lin, ang): translation first (SE3Tangent)",
+         side="right by default (rplus, rjac); lplus/ljac for left", action="active",
+         euler="none", status="documented, not tested (artivis/manif, Sola et al. 2018)"),
+    dict(library="Eigen", quaternion="Quaternion(w, x, y, z) constructor; coeffs() "
+         "(x, y, z, w)", tangent="none", side="none", action="active",
+         euler="eulerAngles(a0, a1, a2): intrinsic", status="documented, not tested"),
+    dict(library="ROS messages", quaternion="geometry_msgs/Quaternion (x, y, z, w)",
+         tangent="PoseWithCovariance: (x, y, z, rot X, rot Y, rot Z): translation first",
+         side="not stated by the message (fixed-axis rotation parameters)",
+         action="active (tf2)", euler="tf2 setRPY: fixed axes x, y, z",
+         status="documented, not tested (geometry_msgs)"),
+]

@@ -261,3 +261,39 @@ def test_lielib_left_perturbation_is_pytransform3d_global_one(rng):
 def test_bad_input_is_a_value_error(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+# ---------------------------------------------------------------------------------------------
+# The passport's probes tell conventions apart, and the tested rows are what the converters assume
+
+
+def test_probes_tell_each_convention_from_the_other(rng):
+    q_first = lambda a: quaternion.from_axis_angle(np.array([0.0, 0.0, 1.0]), a)  # noqa: E731
+    assert interop.probe_quaternion_order(q_first).startswith("scalar first")
+    assert interop.probe_quaternion_order(lambda a: np.roll(q_first(a), -1)).startswith(
+        "scalar last")
+    assert interop.probe_tangent_order(se3.exp).startswith("(rho, phi)")
+    assert interop.probe_tangent_order(
+        lambda x: se3.exp(np.r_[x[3:], x[:3]])).startswith("(phi, rho)")
+    right = lambda T, x: T @ se3.exp(x)  # noqa: E731
+    left = lambda T, x: se3.exp(x) @ T  # noqa: E731
+    assert interop.probe_perturbation_side(right, se3.exp).startswith("right")
+    assert interop.probe_perturbation_side(left, se3.exp).startswith("left")
+    with pytest.raises(ValueError):
+        interop.probe_quaternion_order(lambda a: np.full(4, 0.5))
+
+
+def test_passport_rows_agree_with_the_converters():
+    rows = {r["library"]: r for r in interop.passport()}
+    assert set(rows) >= {"lielib", "scipy", "GTSAM", "pytransform3d", "Sophus", "manif",
+                         "Eigen", "ROS messages"}
+    tested = [r for r in rows.values() if r["status"] == "tested"]
+    assert {r["library"] for r in tested} == {"lielib", "scipy", "GTSAM", "pytransform3d"}
+    assert all(r["status"].startswith("documented") for r in rows.values() if r not in tested)
+    # the converters swap the halves for GTSAM and pytransform3d, move sides only for the latter
+    assert rows["GTSAM"]["tangent"].startswith("(phi, rho)")
+    assert rows["GTSAM"]["side"].startswith("right")
+    assert rows["pytransform3d"]["tangent"].startswith("(phi, rho)")
+    assert rows["pytransform3d"]["side"].startswith("left")
+    assert rows["scipy"]["quaternion"].startswith("scalar last")
+    assert rows["lielib"]["quaternion"].startswith("scalar first")
