@@ -303,7 +303,7 @@ def passport():
         dict(library="lielib", quaternion=probe_quaternion_order(rz_lielib),
              tangent=probe_tangent_order(se3.exp),
              side=probe_perturbation_side(lambda T, x: se3.compose(T, se3.exp(x)), se3.exp)
-             + "; `_left` variants", action="active", euler="scipy's: 'xyz' extrinsic, "
+             + "; the _left variants are left", action="active", euler="scipy's: 'xyz' extrinsic, "
              "'XYZ' intrinsic", status="tested"),
         dict(library="scipy", quaternion=probe_quaternion_order(rz_scipy)
              + " by default; scalar_first=True gives (w, x, y, z)",
