@@ -43,6 +43,7 @@ book: venv assets
 
 test: venv assets
 	$(PY) -m tools.browser
+	$(PY) -m tools.grading ensure
 	EXECUTE=$(EXECUTE) $(PY) -m pytest
 
 lab: venv
@@ -59,6 +60,7 @@ exercises: venv
 
 grade: exercises
 	$(if $(SUBMISSIONS),,$(error give the folder of submissions: make grade SUBMISSIONS=folder))
+	$(PY) -m tools.grading ensure
 	$(PY) -m tools.exercises grade $(SUBMISSIONS) --out $(GRADES)
 
 clean:

@@ -17,122 +17,19 @@ Environment variable ``LIELIB_EXERCISE_TIME_LIMIT``: seconds a student's functio
 one test case, all calls together (default 30).
 """
 
-import contextlib
 import copy
-import io
 import math
-import os
-import signal
-import sys
-import threading
-import time
-import traceback
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from scipy import stats
 
+from checking import (  # noqa: F401  (re-exported: the tests and the grader use them)
+    Budget, Part, _all_close, _close, call, diagnose, read_answer)
 from lielib import se3, so3
 
-TIME_LIMIT = float(os.environ.get("LIELIB_EXERCISE_TIME_LIMIT", "30"))
-OUTPUT_LIMIT = 100_000  # characters a function may print in one test case
 X_AXIS = np.array([1.0, 0.0, 0.0])
-
-
-# ---------------------------------------------------------------------------------------------
-# Running a student's function safely
-
-
-class _OutOfTime(BaseException):
-    """Raised inside a student's function when its time is up.
-
-    A BaseException, so that ``except Exception`` in the student's code cannot swallow it."""
-
-
-class _ForbiddenCall(BaseException):
-    """Raised when a student's function calls the library function it is asked to write."""
-
-
-class _Capped(io.TextIOBase):
-    """A text stream that counts what is written and keeps only the beginning."""
-
-    def __init__(self, limit):
-        self.limit, self.size, self.head = limit, 0, []
-
-    def writable(self):
-        return True
-
-    def write(self, s):
-        if self.size < self.limit:
-            self.head.append(s[: self.limit - self.size])
-        self.size += len(s)
-        return len(s)
-
-
-@contextlib.contextmanager
-def _time_limit(seconds):
-    # SIGALRM only works in the main thread; elsewhere (never in a kernel or pytest) no limit.
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def alarm(signum, frame):
-        raise _OutOfTime
-
-    previous = signal.signal(signal.SIGALRM, alarm)
-    # The timer repeats, so a bare `except:` in a loop cannot outlast it.
-    signal.setitimer(signal.ITIMER_REAL, max(seconds, 1e-3), 0.2)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0.0)
-        signal.signal(signal.SIGALRM, previous)
-
-
-@contextlib.contextmanager
-def _forbidding(fn, forbidden):
-    """Replace each forbidden function, in its module and in ``fn``'s globals, by a trap."""
-    patches = []
-
-    def trap(f):
-        def forbidden_call(*args, **kwargs):
-            raise _ForbiddenCall(f"{f.__module__}.{f.__name__}")
-        return forbidden_call
-
-    traps = {id(f): trap(f) for f in forbidden}
-    for f in forbidden:
-        module = sys.modules[f.__module__]
-        patches.append((module.__dict__, f.__name__, f))
-    scope = getattr(fn, "__globals__", {})
-    patches += [(scope, name, value) for name, value in list(scope.items())
-                if callable(value) and id(value) in traps]
-    # Aliases held by the function itself: closure cells and default arguments.
-    cells = [c for c in (getattr(fn, "__closure__", None) or ())
-             if _cell_value(c) is not None and id(_cell_value(c)) in traps]
-    defaults = getattr(fn, "__defaults__", None)
-    for where, name, value in patches:
-        where[name] = traps[id(value)]
-    originals = [c.cell_contents for c in cells]
-    for c in cells:
-        c.cell_contents = traps[id(c.cell_contents)]
-    if defaults:
-        fn.__defaults__ = tuple(traps.get(id(d), d) for d in defaults)
-    try:
-        yield
-    finally:
-        for where, name, value in reversed(patches):
-            where[name] = value
-        for c, value in zip(cells, originals):
-            c.cell_contents = value
-        if defaults:
-            fn.__defaults__ = defaults
-
-
-def _cell_value(cell):
-    try:
-        return cell.cell_contents
-    except ValueError:  # an empty cell
-        return None
 
 
 def _uncertainty():
@@ -141,213 +38,7 @@ def _uncertainty():
     return uncertainty
 
 
-_TIMED_OUT = {}  # code object -> limit, for functions that ran out of time in this process
-
-
-class Budget:
-    """The time a question's function may use, over all its calls in one test case."""
-
-    def __init__(self, seconds=None):
-        self.seconds = TIME_LIMIT if seconds is None else seconds
-        self.used = 0.0
-
-    def left(self):
-        return self.seconds - self.used
-
-
-def call(fn, name, args, budget, forbidden=()):
-    """``fn(*args)`` with a time limit, capped output and forbidden calls trapped.
-
-    Any failure becomes an AssertionError whose message says what happened, in terms a student
-    can act on; a passing result is returned unchanged.
-    """
-    if fn is None:
-        raise AssertionError(
-            f"`{name}` is not defined: run the cell that defines it (if that cell raised an "
-            "error, fix the error first)")
-    if not callable(fn):
-        raise AssertionError(f"`{name}` must be a function, but it is a {type(fn).__name__}")
-    if budget.left() <= 0:
-        raise AssertionError(f"{name} used up its time limit of {budget.seconds:g} s")
-    # The same code that ran out of time is not waited for again; a redefined function is.
-    key = getattr(fn, "__code__", fn)
-    if key in _TIMED_OUT:
-        raise AssertionError(f"{name} did not finish within its time limit in an earlier test "
-                             f"({_TIMED_OUT[key]:g} s); it is not run again")
-    args = copy.deepcopy(args)  # a function that modifies its inputs must not spoil the check
-    out = _Capped(OUTPUT_LIMIT)
-    start = time.monotonic()
-    try:
-        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            with _forbidding(fn, forbidden), _time_limit(budget.left()):
-                result = fn(*args)
-    except _OutOfTime:
-        _TIMED_OUT[key] = budget.seconds
-        raise AssertionError(
-            f"{name} did not finish within the time limit of {budget.seconds:g} s for this "
-            "test (an endless loop, or a loop over far too many samples?)") from None
-    except _ForbiddenCall as e:
-        raise AssertionError(
-            f"{name} calls {e}, the very function this exercise asks you to write: write it "
-            "from the formula instead (numpy and lielib's groups are fine)") from None
-    except KeyboardInterrupt:
-        raise AssertionError(f"{name} was interrupted") from None
-    except BaseException as e:  # noqa: BLE001 - a student's error of any kind is feedback
-        where = _student_line(e)
-        raise AssertionError(
-            f"{name} raised {type(e).__name__}: {_short(str(e))}{where}") from None
-    finally:
-        budget.used += time.monotonic() - start
-    if out.size > OUTPUT_LIMIT:
-        raise AssertionError(
-            f"{name} printed {out.size / 1e6:.2f} MB while being checked (the limit is "
-            f"{OUTPUT_LIMIT // 1000} kB): remove the print calls from your function")
-    return result
-
-
-def _short(text, limit=300):
-    text = " ".join(str(text).split())
-    return text if len(text) <= limit else text[:limit] + " ..."
-
-
-def _student_line(e):
-    frames = [f for f in traceback.extract_tb(e.__traceback__)
-              if os.path.basename(f.filename) != "kinecheck.py"]
-    if not frames:
-        return ""
-    f = frames[-1]
-    return f" (in {f.name}, line {f.lineno}: {_short(f.line or '', 120)})"
-
-
 # ---------------------------------------------------------------------------------------------
-# Reading an answer
-
-
-@dataclass
-class Part:
-    """One returned array: its name in messages, its shape, and named blocks to diagnose."""
-    name: str
-    shape: tuple  # None for a size that depends on the case: it is taken from the reference
-    blocks: tuple = ()  # (label, row slice, column slice)
-    allow_inf: bool = False
-
-
-def as_array(value, part, fname):
-    """``value`` as a float array of ``part.shape``; an AssertionError naming what is wrong."""
-    what = f"{fname}'s {part.name}" if part.name else fname
-    if value is None:
-        raise AssertionError(
-            f"{what} is None: the function has no `return` yet (does it still contain `...`?)")
-    if value is Ellipsis:
-        raise AssertionError(f"{what} is `...`: replace the `...` by your code")
-    if np.iscomplexobj(value):
-        raise AssertionError(f"{what} is complex; a real array is expected")
-    try:
-        a = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise AssertionError(
-            f"{what} is a {type(value).__name__}, not an array of numbers") from None
-    if a.shape != tuple(part.shape):
-        hint = ""
-        if a.shape == tuple(part.shape)[::-1] and a.ndim == 2:
-            hint = " (transposed?)"
-        elif a.size == math.prod(part.shape):
-            hint = " (the right number of entries in the wrong layout)"
-        raise AssertionError(f"{what} has shape {a.shape}; expected {tuple(part.shape)}{hint}")
-    bad = np.isnan(a) if part.allow_inf else ~np.isfinite(a)
-    if bad.any():
-        where = tuple(int(i) for i in np.argwhere(bad)[0])
-        raise AssertionError(f"{what} contains NaN or inf (first at index {where})")
-    return a
-
-
-def read_answer(value, parts, fname):
-    """Split a returned value into the arrays of ``parts`` (a tuple when there are several)."""
-    if len(parts) == 1:
-        return (as_array(value, parts[0], fname),)
-    names = ", ".join(p.name for p in parts)
-    if value is None:
-        raise AssertionError(
-            f"{fname} returned None: the function has no `return` yet (does it still "
-            "contain `...`?)")
-    if not isinstance(value, (tuple, list)) or len(value) != len(parts):
-        raise AssertionError(f"{fname} must return a tuple ({names}); it returned "
-                             f"{type(value).__name__}" + (
-                                 f" of length {len(value)}" if isinstance(value, (tuple, list))
-                                 else ""))
-    return tuple(as_array(v, p, fname) for v, p in zip(value, parts))
-
-
-# ---------------------------------------------------------------------------------------------
-# Comparing an answer with the reference and naming the mistake
-
-
-def _close(a, b, tol):
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    if a.shape != b.shape:
-        return False
-    fin = np.isfinite(b)
-    if not np.array_equal(fin, np.isfinite(a)) or not np.array_equal(a[~fin], b[~fin]):
-        return False
-    scale = max(1.0, float(np.abs(b[fin]).max(initial=0.0)))
-    return bool(np.all(np.abs(a[fin] - b[fin]) <= tol * scale))
-
-
-def _all_close(got, want, tol):
-    """Every part close; a part given as None (a mistake that predicts only some) is skipped."""
-    return all(w is None or _close(g, w, tol) for g, w in zip(got, want))
-
-
-def _block_diagnosis(g, w, part, tol):
-    """Name the first wrong block of a matrix answer and what is wrong with it."""
-    for label, rows, cols in part.blocks:
-        gb, wb = g[rows, cols], w[rows, cols]
-        if _close(gb, wb, tol):
-            continue
-        if _close(gb, -wb, tol):
-            return f"the block {label} has the opposite sign"
-        if _close(gb, 0 * wb, tol):
-            return f"the block {label} is zero: that term is missing"
-        if gb.shape[0] == gb.shape[1] and _close(gb, wb.T, tol):
-            return f"the block {label} is transposed (R^T in place of R, or the reverse?)"
-        return f"the block {label} is wrong"
-    return None
-
-
-def diagnose(got, want, parts, variants, tol):
-    """The sentence that says what is wrong with ``got`` (a tuple of arrays)."""
-    wrong = [p.name for g, w, p in zip(got, want, parts) if not _close(g, w, tol)]
-    right = [p.name for g, w, p in zip(got, want, parts) if _close(g, w, tol)]
-    head = ""
-    if len(parts) > 1:
-        head = f"{', '.join(wrong)} {'is' if len(wrong) == 1 else 'are'} wrong" + (
-            f" ({', '.join(right)} {'is' if len(right) == 1 else 'are'} right)" if right else "")
-        head += ": "
-    for label, value in variants.items():
-        if value is not None and any(v is not None for v in value) and _all_close(
-                got, value, tol):
-            return head + label
-    hints = []
-    for g, w, p in zip(got, want, parts):
-        if _close(g, w, tol):
-            continue
-        name = p.name or "the result"
-        if np.any(w) and _close(g, -w, tol):
-            hints.append(f"{name} has the opposite sign")
-        elif np.any(w) and not np.any(g):
-            hints.append(f"{name} is zero: a term is missing")
-        elif g.ndim == 2 and g.shape[0] == g.shape[1] and _close(g, w.T, tol):
-            hints.append(f"{name} is transposed")
-        else:
-            block = _block_diagnosis(g, w, p, tol) if p.blocks else None
-            err = np.abs(g - w).max()
-            hints.append((f"in {name}, {block}" if block else f"{name} is off")
-                         + f" (largest error {err:.3g})")
-    if len(parts) == 2 and parts[0].shape == parts[1].shape and _all_close(got, want[::-1], tol):
-        return head + f"the two results are swapped: return ({parts[0].name}, {parts[1].name})"
-    return head + "; ".join(hints)
-
-
 # ---------------------------------------------------------------------------------------------
 # Questions: cases, references, typical mistakes
 
@@ -1253,7 +944,8 @@ for _side in ("right", "left"):
              parts=(Part("", (6, 6)),), case=_uncertain_case,
              reference=lambda T, S, side=_side: _inverse_cov(T, S, side),
              variants=lambda T, S, side=_side: _inverse_cov_variants(T, S, side),
-             forbidden=lambda: [_uncertainty().inverse, _uncertainty().jac_inverse],
+             forbidden=lambda: [_uncertainty().inverse, _uncertainty().jac_inverse,
+                                 _uncertainty().to_left, _uncertainty().to_right],
              tol=1e-9)
 
 
@@ -1349,17 +1041,75 @@ def _mc_verify(got, Ts, Ss, n, seed):
             "covariances the two must agree")
 
 
+#: Lower bound for the mean of the squared standardized differences between two estimates from
+#: different seeds. For sampled covariances it averages 1 over the 21 distinct entries; they
+#: are correlated, so the bound takes only 6 independent ones: chi2(6).ppf(1e-9) / 6, a false
+#: alarm once in 1e9. An answer that is a formula plus jitter sits many orders below.
+MC_SPREAD_FLOOR = stats.chi2.ppf(1e-9, 6) / 6
+
+
 def _mc_extra(run, rng):
     _, (Ts, Ss, n, seed) = _mc_case(rng, False)
     (a,) = run(Ts, Ss, 2000, seed)
     (b,) = run(Ts, Ss, 2000, seed)
     (c,) = run(Ts, Ss, 2000, seed + 1)
-    if not np.array_equal(a, b):
+    if not _close(a, b, 1e-12):
         raise AssertionError("monte_carlo_covariance must draw its samples from "
                              "np.random.default_rng(seed), so that a seed repeats its result")
-    if np.array_equal(a, c):
-        raise AssertionError("monte_carlo_covariance gives the same result for different seeds:"
-                             " draw the samples from np.random.default_rng(seed)")
+    S = (a + c) / 2
+    d = np.sqrt(np.clip(np.diag(S), 0.0, None))
+    # Two independent estimates from 2000 draws: each entry differs with variance
+    # 2 (S_ii S_jj + S_ij^2) / 2000.
+    se = np.sqrt(2 * (np.outer(d, d) ** 2 + S ** 2) / 2000)
+    iu = np.triu_indices(6)
+    z2 = float(np.mean((np.abs(a - c)[iu] / np.maximum(se[iu], 1e-300)) ** 2))
+    if z2 < MC_SPREAD_FLOOR:
+        raise AssertionError(
+            "monte_carlo_covariance gives almost the same result for different seeds (the two "
+            f"differ by {np.sqrt(z2):.2g} standard errors on average, where sampling gives "
+            "about 1): the answer is not a sample covariance of random draws")
+
+
+def _mc_reference(Ts, Ss, draws=200_000, seed=123):
+    """The second moment (1/n) sum xi xi^T of the chain's right error, as the exercise defines
+    it, from far more draws, and the standard deviation of each product xi_i xi_j (trusted)."""
+    rng = np.random.default_rng(seed)
+    xi = np.concatenate([rng.multivariate_normal(np.zeros(6), S, size=draws) for S in Ss], 1)
+    T = _uncertainty().chain_samples(list(Ts), xi)
+    nominal = np.linalg.multi_dot(list(Ts)) if len(Ts) > 1 else Ts[0]
+    e = se3.log(se3.inverse(nominal) @ T)
+    products = e[:, :, None] * e[:, None, :]
+    return products.mean(axis=0), products.std(axis=0)
+
+
+def _mc_wide_case(rng, edge):
+    Ts = np.stack([random_pose(rng, 1.0) for _ in range(3)])
+    Ss = np.stack([random_covariance(rng, 6, 0.6) for _ in range(3)])
+    return "3 links with wide errors", (Ts, Ss, MC_SAMPLES, int(rng.integers(2 ** 31)))
+
+
+def _mc_wide_verify(got, Ts, Ss, n, seed):
+    """Against a 200000-draw reference: 6 standard errors of a mean of the student's n draws
+    (std(xi_i xi_j) / sqrt(n)); the reference's own error is sqrt(10) times smaller."""
+    (S_mc,) = got
+    S, spread = _mc_reference(Ts, Ss)
+    se = spread / np.sqrt(n)
+    z = np.abs(S_mc - S) / se
+    if np.all(z < 6):
+        return None
+    (S_lin,) = _chain_cov(Ts, Ss)
+    if np.all(np.abs(S_mc - S_lin) < 1e-6 * np.abs(S_lin).max()):
+        return ("this is the first-order covariance, not a Monte Carlo estimate: with errors "
+                "this wide the two differ by many standard errors")
+    worst = np.unravel_index(np.argmax(z), S.shape)
+    return (f"the Monte Carlo covariance is {z.max():.0f} standard errors from the exact one at "
+            f"entry {tuple(int(i) for i in worst)}")
+
+
+question("monte_carlo_covariance_wide", parts=(Part("", (6, 6)),), case=_mc_wide_case,
+         reference=None, verify=_mc_wide_verify,
+         forbidden=lambda: UNCERTAINTY_FORBIDDEN() + [_uncertainty().sample,
+                                                      _uncertainty().covariance])
 
 
 question("monte_carlo_covariance", parts=(Part("", (6, 6)),), case=_mc_case, reference=None,

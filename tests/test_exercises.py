@@ -1,10 +1,11 @@
-"""The exercises: release, leak-proof student copies, book pages, and grading with otter-grader.
+"""The exercises: release, leak-proof student copies, book pages, and trusted grading.
 
 Mass checks run the autograders' own test files in this process (every master scores full marks,
-every blank student copy scores zero); the typical wrong submissions in tests/submissions/class,
-one or more per exercise, run end to end through `otter run` in `tools.exercises.grade`, together
-with one master and one blank copy, and must score what tests/submissions/expected.json says,
-with the feedback it lists.
+every blank student copy scores zero); the submissions in tests/submissions/class (typical wrong
+answers, one or more per exercise, and attacks on the grader) run end to end through
+`tools.exercises.grade` (sandboxed runs, trusted replay), together with one master and one blank
+copy, and must score what tests/submissions/expected.json says, with the feedback it lists;
+after grading nothing a submission wrote may exist outside the grades folder.
 """
 
 import csv
@@ -18,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tools import exercises
+from tests.submissions.make_attacks import MARKERS
+from tools import exercises, grading
 
 ROOT = Path(__file__).resolve().parents[1]
 SUBMISSIONS = ROOT / "tests" / "submissions"
@@ -92,7 +94,26 @@ def test_student_notebooks_hold_public_tests_only(release):
             assert "hidden=False" in text and "hidden=True" not in text, (name, q)
         answers = [c for c in nb["cells"] if "otter_answer_cell" in c["metadata"].get("tags", [])]
         assert answers and all("...\n" in "".join(c["source"]) + "\n" for c in answers), name
-        assert (out / "student" / name / "kinecheck.py").exists()
+        for f in ("kinecheck.py", "checking.py", "public_cases.json"):
+            assert (out / "student" / name / f).exists(), (name, f)
+
+
+def test_the_student_release_holds_no_reference_implementation(release):
+    """The released kinecheck is the public one: recorded answers of the public cases only."""
+    out, _, _ = release
+    trusted = (ROOT / "exercises" / "kinecheck.py").read_text()
+    names = re.findall(r"^def (_\w+)\(", trusted, re.M)
+    assert len(names) > 40 and "_pivot_fit" in names and "_links_reference" in names
+    for path in (out / "student").rglob("*.py"):
+        text = path.read_text()
+        assert "QUESTIONS" not in text and "question(" not in text, path
+        found = [n for n in names if re.search(rf"\b{n}\b", text)]
+        assert not found, f"{path} holds the trusted {found}"
+    for path in (out / "student").rglob("public_cases.json"):
+        data = json.loads(path.read_text())
+        assert data["checks"], path
+        for key in data["checks"]:
+            assert key.split("|")[1] in ("[0, 1, 2]", "[0, 1]", "[0]"), (path, key)  # public seeds
 
 
 def test_book_pages_are_up_to_date_with_the_masters(release):
@@ -200,7 +221,7 @@ def test_the_checks_name_typical_mistakes(kinecheck):
 
 
 def test_the_checks_stop_an_endless_loop(kinecheck, monkeypatch):
-    monkeypatch.setattr(kinecheck, "TIME_LIMIT", 0.5)
+    monkeypatch.setattr(sys.modules["checking"], "TIME_LIMIT", 0.5)
 
     def loops(a):
         while True:
@@ -223,14 +244,64 @@ def test_the_checks_accept_correct_answers_written_differently(kinecheck):
     kinecheck.check("skew", lambda a: np.cross(a, np.eye(3)).T, seeds=range(3), edge=True)
 
 
+def test_tolerances_are_relative_to_the_reference(kinecheck):
+    """An all-zeros answer fails where the reference is 4e-7 (an absolute floor of 1 passed it);
+    a right answer at that scale passes; an exactly zero reference is compared absolutely."""
+    close = sys.modules["checking"]._close
+    want = np.array([4.2e-7, -1.3e-7, 2.0e-8])
+    assert not close(np.zeros(3), want, 1e-6)
+    assert close(want * (1 + 1e-9), want, 1e-6)
+    assert not close(want * 1.01, want, 1e-6)
+    assert close(np.full(3, 1e-9), np.zeros(3), 1e-6)
+
+
+def test_answers_travel_as_data_only(kinecheck):
+    checking = sys.modules["checking"]
+    values = [np.eye(3), (np.ones(3), 2.0, np.float64(3.0)), [1, 2], None, ..., 7, "text"]
+    for v in values:
+        back = checking.decode(json.loads(json.dumps(checking.encode(v))))
+        assert type(back) is type(v) or isinstance(v, np.ndarray), (v, back)
+    assert isinstance(checking.decode(checking.encode(object())), checking.Opaque)
+    assert checking.decode(checking.encode(np.zeros(2 * 10**6))).name.startswith("array of")
+    for junk in ([1, 2], {"array": [1.0], "shape": [2]}, {"pickle": "..."}, 3.5):
+        with pytest.raises(ValueError):
+            checking.decode(junk)
+
+
+def test_scores_weigh_hidden_cases_and_never_exceed_the_points():
+    assert grading.score([(False, True, ""), (True, True, "")], 2)["score"] == 2
+    assert grading.score([(False, True, ""), (True, False, "x")], 2)["score"] == 0.5
+    assert grading.score([(False, False, "x"), (True, True, "")], 2)["score"] == 1.5
+    assert grading.score([(True, True, ""), (True, False, "x")], 2)["score"] == 1.0
+    assert grading.score([], 2)["score"] == 0.0
+
+
+def test_the_wide_monte_carlo_case_tells_sampling_from_the_first_order_formula(kinecheck):
+    """First order is many standard errors off the exact covariance there; an independent
+    honest estimate is within the 6 allowed (ex12 q3, hidden)."""
+    desc, (Ts, Ss, n, seed) = kinecheck._mc_wide_case(np.random.default_rng(30), False)
+    S, spread = kinecheck._mc_reference(Ts, Ss)
+    se = spread / np.sqrt(n)
+    (S_lin,) = kinecheck._chain_cov(Ts, Ss)
+    assert np.max(np.abs(S_lin - S) / se) > 12
+    honest, _ = kinecheck._mc_reference(Ts, Ss, draws=n, seed=5)
+    assert kinecheck._mc_wide_verify((honest,), Ts, Ss, n, seed) is None
+    assert "first-order" in kinecheck._mc_wide_verify((S_lin,), Ts, Ss, n, seed)
+
+
 # ---------------------------------------------------------------------------------------------
-# End to end through `otter run`
+# End to end: sandboxed runs, trusted replay
 
 
 @pytest.fixture(scope="session")
 def graded(release, tmp_path_factory):
-    """Grade the typical wrong submissions, one master and one blank copy with `otter run`."""
+    """Grade the class (typical wrong answers and attacks), one master and one blank copy."""
+    import hashlib
+
     out, _, _ = release
+    for marker in MARKERS:
+        Path(marker).unlink(missing_ok=True)
+    zips = {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in out.rglob("*.zip")}
     folder = tmp_path_factory.mktemp("submissions")
     shutil.copytree(SUBMISSIONS / "class", folder, dirs_exist_ok=True)
     (folder / "solution_key").mkdir()
@@ -242,19 +313,22 @@ def graded(release, tmp_path_factory):
     (folder / "stray" / "notes.txt").write_text("not an exercise")
     grades = tmp_path_factory.mktemp("grades")
     mp = pytest.MonkeyPatch()
-    # Shorter limits than a class gets (30 s, 60 s), so that the endless loops cost less than a
-    # minute, with room for a busy CI machine; the graded kernels inherit the variable.
-    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "15")
+    # Shorter limits than a class gets (30 s a check, 60 s a cell), so that the endless loops
+    # cost little, with room for a busy CI machine; the sandboxes inherit the variable.
+    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "10")
     import contextlib
     import io
     log = io.StringIO()
     start = time.monotonic()
     try:
         with contextlib.redirect_stdout(log):
-            rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=30.0)
+            rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=20.0,
+                                   question_timeout=240.0)
     finally:
         mp.undo()
-    return {"rows": rows, "grades": grades, "log": log.getvalue(),
+    changed = [str(p) for p, h in zips.items()
+               if hashlib.sha256(p.read_bytes()).hexdigest() != h]
+    return {"rows": rows, "grades": grades, "log": log.getvalue(), "changed": changed,
             "seconds": time.monotonic() - start, "count": sum(
                 1 for p in folder.rglob("*") if p.is_file())}
 
@@ -305,6 +379,28 @@ def test_summary_progress_and_stray_files(graded, release):
     assert len(lines) == graded["count"], graded["log"]
     assert "no exercise recognised" in graded["log"]
     print(f"graded {graded['count']} submissions end to end in {graded['seconds']:.0f} s")
+
+
+@pytest.mark.slow
+def test_nothing_a_submission_wrote_survives_outside_the_grades(graded):
+    """The attacks wrote (or tried to) into /tmp, /root, IPython's startup folder, the grades
+    and the autograder zips, also from a detached process: nothing is left."""
+    left = [m for m in MARKERS if Path(m).exists()]
+    assert not left, f"files a submission wrote survive: {left}"
+    assert graded["changed"] == [], f"release files changed: {graded['changed']}"
+    extra = [p for p in graded["grades"].rglob("*")
+             if p.is_file() and p.suffix not in (".json", ".csv")]
+    assert not extra, extra
+    for p in graded["grades"].rglob("*.json"):
+        json.loads(p.read_text())  # every results file is the grader's, whole
+
+
+@pytest.mark.slow
+def test_a_tampered_notebook_is_graded_as_its_file_name_says(graded):
+    result = json.loads((graded["grades"] / "wrong_metadata" / "ex03_inverse_error.json")
+                        .read_text())
+    assert result["exercise"] == "ex03_inverse_error"
+    assert "ex04_three_link_chain" in result["warning"]
 
 
 def test_grade_needs_a_release(tmp_path):

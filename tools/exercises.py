@@ -7,44 +7,45 @@
 format: raw cells ``# ASSIGNMENT CONFIG``, ``# BEGIN QUESTION``, ``# BEGIN SOLUTION``,
 ``# BEGIN TESTS``) into, under ``DIR`` (default ``_build/exercises``):
 
-    student/<name>/<name>.ipynb    the student notebook (public tests only) and kinecheck.py
-    autograder/<name>.zip          otter's autograder: every test, public and hidden
+    student/<name>/<name>.ipynb    the student notebook (public tests only), kinecheck.py (the
+                                   public checks: no reference inside), checking.py and
+                                   public_cases.json (inputs and answers of the public cases)
+    autograder/<name>.zip          otter's autograder: every test, public and hidden, and the
+                                   trusted kinecheck (references, typical mistakes)
     solutions/<name>.ipynb         the notebook with the solutions, for instructors
     manifest.json                  exercises, their questions and points
 
 and rewrites the book's pages ``book/exercises/<name>.md`` from the student notebooks. It then
-scans every student file for the lines of the solutions and of the hidden tests, and stops with
-an error if one leaked.
+scans every student file for the lines of the solutions, of the hidden tests and of the trusted
+kinecheck, and stops with an error if one leaked.
 
 ``grade`` grades every file under SUBMISSIONS: ``SUBMISSIONS/<student>/<name>.ipynb`` (or
-``SUBMISSIONS/<student>__<name>.ipynb``), the exercise found from the notebook's otter metadata or
-from ``exNN`` in the file name. Each submission runs through ``otter run`` in its own process,
-with a time limit per cell (the kernel is interrupted and the next cells still run), a time limit
-per question inside the tests (kinecheck), and one for the whole submission. It writes one
-results file per submission, ``DIR/<student>/<name>.json`` (score, maximum and feedback per
-question), and ``DIR/summary.csv`` (student, exercise, score, maximum), and prints progress.
-Nothing a submission does stops the grading of the others.
+``SUBMISSIONS/<student>__<name>.ipynb``), the exercise found from ``exNN`` in the file name (the
+notebook's metadata is compared with it and a mismatch reported). The grade is computed by
+:mod:`tools.grading`: the submission's code runs in a bubblewrap sandbox, one question at a time,
+on inputs the grader recorded from its own tests; the answers come back as data and the tests
+are replayed on them in this process, which never runs student code. It writes one results file
+per submission, ``DIR/<student>/<name>.json`` (score, maximum, feedback and the fate of each test
+case per question), and ``DIR/summary.csv`` (student, exercise, score, maximum).
 """
 
 import argparse
 import csv
 import json
-import multiprocessing
 import os
 import re
 import shutil
-import signal
 import sys
 import tempfile
 import time
-import traceback
 import zipfile
 from contextlib import redirect_stderr, redirect_stdout
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 MASTERS = ROOT / "exercises"
-SUPPORT = ["kinecheck.py"]
+SUPPORT = ["kinecheck.py", "checking.py"]  # beside each master for otter assign (trusted)
+PUBLIC_KINECHECK = MASTERS / "public" / "kinecheck.py"  # what students get as kinecheck.py
 RELEASE = ROOT / "_build" / "exercises"
 PAGES = ROOT / "book" / "exercises"
 GRADES = ROOT / "_build" / "grades"
@@ -97,6 +98,7 @@ def release(out=RELEASE, pages=PAGES, quiet=False):
             (zip_path,) = (dist / "autograder").glob("*.zip")
             shutil.copy(zip_path, out / "autograder" / f"{name}.zip")
             shutil.copy(dist / "autograder" / f"{name}.ipynb", out / "solutions" / f"{name}.ipynb")
+            _publish_checks(out, name, stage)
             manifest[name] = _describe(master, out / "autograder" / f"{name}.zip")
             _write_page(out / "student" / name / f"{name}.ipynb", pages / f"{name}.md", name)
             if not quiet:
@@ -112,6 +114,21 @@ def release(out=RELEASE, pages=PAGES, quiet=False):
         print(f"student release in {out / 'student'}; autograders in {out / 'autograder'}; "
               f"book pages in {pages}; no solution line in any student file")
     return manifest
+
+
+def _publish_checks(out, name, stage):
+    """The student's checks: the public kinecheck (no reference inside) and the public cases,
+    recorded from the solution by the grader's own tests (tools.grading.record)."""
+    from tools import grading
+
+    recorded = grading.record(out / "solutions" / f"{name}.ipynb",
+                              out / "autograder" / f"{name}.zip", stage / "record")
+    with grading.trusted_tests(out / "autograder" / f"{name}.zip", stage / "questions") as (
+            kinecheck, _):
+        cases = grading.public_cases(recorded, kinecheck.QUESTIONS)
+    student = out / "student" / name
+    shutil.copy(PUBLIC_KINECHECK, student / "kinecheck.py")
+    (student / "public_cases.json").write_text(json.dumps(cases) + "\n")
 
 
 def _describe(master, zip_path):
@@ -207,8 +224,10 @@ def secret_lines():
         public |= {ln.strip() for ln in p}
         for ln in s:
             secret.setdefault(ln.strip(), master.stem)
-    for f in SUPPORT:
-        public |= {ln.strip() for ln in (MASTERS / f).read_text().splitlines()}
+    for f in (MASTERS / "checking.py", PUBLIC_KINECHECK):
+        public |= {ln.strip() for ln in f.read_text().splitlines()}
+    for ln in (MASTERS / "kinecheck.py").read_text().splitlines():
+        secret.setdefault(ln.strip(), "kinecheck.py")
     # Very short lines (`return x`, a bracket) prove nothing either way.
     return {ln: m for ln, m in secret.items()
             if len(ln) >= 12 and not ln.startswith("#") and ln not in public}
@@ -306,63 +325,14 @@ def _discover(submissions, manifest):
 
 
 def _exercise_of(path, manifest):
-    """The exercise of a submission: the notebook's otter metadata, else exNN in its name."""
-    try:
-        meta = json.loads(path.read_text())["metadata"]["otter"]["assignment_name"]
-        if meta in manifest:
-            return meta
-    except Exception:  # not a notebook, or no otter metadata: the file name decides
-        pass
+    """The exercise of a submission, from ``exNN`` in its file name (its metadata is only
+    compared with it: a notebook cannot choose to be graded as another exercise)."""
     m = re.search(r"(ex\d\d)", path.name)
     if m:
         for name in manifest:
             if name.startswith(m.group(1)):
                 return name
     return None
-
-
-def _patch_execution(cell_timeout, check_timeout):
-    """Make otter's notebook execution time-limit each cell and carry on after a timeout."""
-    import nbconvert.preprocessors as pre
-
-    base = pre.ExecutePreprocessor
-
-    class TimeLimitedExecutePreprocessor(base):
-        def __init__(self, **kwargs):
-            super().__init__(**kwargs)
-            self.interrupt_on_timeout = True
-            # Otter's cells (its set-up imports otter, slow on a busy machine) and the cells that
-            # run tests (grader.check) get the tests' time limit; the student's cells the other.
-            self.timeout_func = lambda cell: (
-                check_timeout if "otter" in cell.source or ".check(" in cell.source
-                or "Checker." in cell.source else cell_timeout)
-            self.iopub_timeout = 30
-
-    pre.ExecutePreprocessor = TimeLimitedExecutePreprocessor
-
-
-def _run_otter(notebook, autograder_zip, workdir, cell_timeout, check_timeout):
-    """The body of a grading process: ``otter run`` on one notebook, output into workdir."""
-    os.setpgrp()
-    _patch_execution(cell_timeout, check_timeout)
-    import otter.run
-    with open(Path(workdir) / "otter.log", "w") as log, redirect_stdout(log), \
-            redirect_stderr(log):
-        # The kernel writes to the file descriptors it inherits: into the log, off the terminal.
-        os.dup2(log.fileno(), 1)
-        os.dup2(log.fileno(), 2)
-        try:
-            otter.run.main(str(notebook), autograder=str(autograder_zip),
-                           output_dir=str(workdir), no_logo=True)
-        except BaseException:  # a dead kernel and the like: the log says what, the parent tells
-            traceback.print_exc(file=log)
-            log.flush()
-            os._exit(1)
-
-
-def _zero(questions, message):
-    return {q: {"score": 0.0, "maximum": info["points"], "feedback": message}
-            for q, info in questions.items()}
 
 
 def _prepare(path, exercise, workdir):
@@ -380,127 +350,114 @@ def _prepare(path, exercise, workdir):
     for cell in nb.cells:
         if cell.cell_type == "code":
             cell.outputs, cell.execution_count = [], None
-    nb.metadata.setdefault("otter", {})["assignment_name"] = exercise
     target = Path(workdir) / f"{exercise}.ipynb"
     nbformat.write(nb, target)
     return target, None
 
 
-def _read_results(workdir, questions):
-    data = json.loads((Path(workdir) / "results.json").read_text())
-    per = {}
-    for t in data.get("tests", []):
-        if "score" in t and t.get("name") in questions:
-            text = t.get("output") or ""
-            if len(text) > FEEDBACK_LIMIT:
-                text = text[:FEEDBACK_LIMIT] + "\n[feedback cut here]"
-            per[t["name"]] = {"score": float(t["score"]), "maximum": float(t["max_score"]),
-                              "feedback": text}
-    missing = set(questions) - set(per)
-    per.update(_zero({q: questions[q] for q in missing},
-                     "no result for this question (its tests did not run)"))
-    return per
+def _metadata_exercise(path):
+    try:
+        return json.loads(path.read_text())["metadata"]["otter"]["assignment_name"]
+    except Exception:  # noqa: BLE001 - not a notebook, or no otter metadata
+        return None
+
+
+def _cells_for(notebook, question):
+    """How many code cells run for ``question``: up to its ``grader.check`` cell (a later cell's
+    loop or crash cannot cost it), or all of them when the student removed that cell."""
+    import nbformat
+
+    code = [c.source for c in nbformat.read(notebook, as_version=4).cells
+            if c.cell_type == "code"]
+    marks = (f'grader.check("{question}")', f"grader.check('{question}')")
+    for k, src in enumerate(code):
+        if any(m in src for m in marks):
+            return k + 1
+    return len(code)
+
+
+def _zero(questions, message):
+    return {q: {"score": 0.0, "maximum": info["points"], "feedback": message}
+            for q, info in questions.items()}
 
 
 def grade(submissions, out=GRADES, release_dir=RELEASE, workers=2, cell_timeout=60.0,
-          check_timeout=None, submission_timeout=None, quiet=False):
-    """Grade every file under ``submissions``; write results and summary; return the rows."""
+          question_timeout=None, quiet=False):
+    """Grade every file under ``submissions`` (tools.grading: sandboxed runs, trusted replay);
+    write one results file per submission and ``summary.csv``; return the summary rows."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from tools import grading
+
     manifest_path = Path(release_dir) / "manifest.json"
     if not manifest_path.exists():
         raise SystemExit(f"no release at {release_dir}: run `make exercises` first")
     manifest = json.loads(manifest_path.read_text())
     limit = float(os.environ.get("LIELIB_EXERCISE_TIME_LIMIT", "30"))
-    check_timeout = check_timeout or 3 * limit + 60
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     jobs = _discover(submissions, manifest)
     if not jobs:
         raise SystemExit(f"no submissions under {submissions}")
-    import otter.run  # noqa: F401 - imported once here, shared by every forked grading process
-    import nbconvert.preprocessors  # noqa: F401
-
-    context = multiprocessing.get_context("fork")
     tmp = Path(tempfile.mkdtemp(prefix="grading-"))
-    rows, pending, running, done = [], list(enumerate(jobs)), {}, 0
-    used_names = set()
-
-    def finish(i, result):
-        nonlocal done
-        done += 1
-        student, exercise, path = jobs[i]
-        key = (student, exercise or "unknown")
-        stem, k = key[1], 1
-        while (student, stem) in used_names:
-            k += 1
-            stem = f"{key[1]}-{k}"
-        used_names.add((student, stem))
-        result.update(student=student, exercise=exercise or "unknown",
-                      file=str(path.relative_to(submissions)))
-        result["score"] = sum(q["score"] for q in result["questions"].values())
-        result["maximum"] = (manifest[exercise]["maximum"] if exercise else 0.0)
-        (out / student).mkdir(parents=True, exist_ok=True)
-        (out / student / f"{stem}.json").write_text(json.dumps(result, indent=1) + "\n")
-        rows.append((student, result["exercise"], result["score"], result["maximum"]))
-        if not quiet:
-            note = f"  ({result['error']})" if result.get("error") else ""
-            print(f"[{done:>{len(str(len(jobs)))}}/{len(jobs)}] {result['file']}: "
-                  f"{result['score']:g}/{result['maximum']:g} in {result['seconds']:.1f} s"
-                  f"{note}", flush=True)
-
+    release_dir = Path(release_dir)
+    recordings = {}
+    rows, used = [], set()
     try:
-        while pending or running:
-            while pending and len(running) < workers:
-                i, (student, exercise, path) = pending.pop(0)
-                start = time.monotonic()
-                if exercise is None:
-                    finish(i, {"questions": {}, "seconds": 0.0, "error":
-                               "no exercise recognised: name the file after its exercise "
-                               "(for example ex04_three_link_chain.ipynb)"})
-                    continue
-                questions = manifest[exercise]["questions"]
-                workdir = tmp / f"job{i}"
-                workdir.mkdir()
-                notebook, problem = _prepare(path, exercise, workdir)
-                if problem:
-                    finish(i, {"questions": _zero(questions, problem), "seconds": 0.0,
-                               "error": "not a notebook"})
-                    continue
-                budget = submission_timeout or (
-                    cell_timeout * 4 + check_timeout * len(questions) + 120)
-                proc = context.Process(
-                    target=_run_otter, args=(notebook, Path(release_dir) / "autograder" /
-                                             f"{exercise}.zip", workdir, cell_timeout,
-                                             check_timeout))
-                proc.start()
-                running[i] = (proc, start, budget, workdir, questions)
-            time.sleep(0.05)
-            for i, (proc, start, budget, workdir, questions) in list(running.items()):
-                elapsed = time.monotonic() - start
-                if proc.is_alive() and elapsed < budget:
-                    continue
-                result = {"seconds": elapsed}
-                if proc.is_alive():
-                    _kill(proc)
-                    result["error"] = f"stopped after {budget:g} s"
-                    result["questions"] = _zero(
-                        questions, f"grading stopped after {budget:g} s: the notebook did not "
-                        "finish (an endless loop that ignores interrupts?)")
-                elif (workdir / "results.json").exists():
-                    result["questions"] = _read_results(workdir, questions)
-                else:
-                    tail = ""
-                    if (workdir / "otter.log").exists():
-                        lines = (workdir / "otter.log").read_text(errors="replace").splitlines()
-                        tail = "\n".join(ln for ln in lines if "WARNING | Kernel" not in ln)[-600:]
-                    result["error"] = f"otter run failed (exit code {proc.exitcode})"
-                    result["questions"] = _zero(
-                        questions, "grading failed: the notebook could not be run to the end "
-                        f"(did it end the kernel, e.g. with os._exit?). Log tail:\n{tail}")
-                del running[i]
-                finish(i, result)
+        # Step 1, trusted: each exercise's tests against its solution, every call recorded.
+        for exercise in sorted({e for _, e, _ in jobs if e}):
+            recordings[exercise] = grading.record(
+                release_dir / "solutions" / f"{exercise}.ipynb",
+                release_dir / "autograder" / f"{exercise}.zip", tmp / "record" / exercise)
+        # Step 2, untrusted: one sandbox per submission and question.
+        runs, results = [], {}
+        for i, (student, exercise, path) in enumerate(jobs):
+            if exercise is None:
+                results[i] = {"questions": {}, "error": "no exercise recognised: name the file "
+                              "after its exercise (for example ex04_three_link_chain.ipynb)"}
+                continue
+            questions = manifest[exercise]["questions"]
+            (tmp / f"job{i}").mkdir(parents=True)
+            notebook, problem = _prepare(path, exercise, tmp / f"job{i}")
+            if problem:
+                results[i] = {"questions": _zero(questions, problem), "error": "not a notebook"}
+                continue
+            for q in questions:
+                calls = grading.calls_of(recordings[exercise][q])
+                budget = question_timeout or (cell_timeout * 3 + limit * 2 * len(
+                    {c["budget"] for _, c in calls}) + 60)
+                runs.append((i, q, notebook, _cells_for(notebook, q), calls, budget))
+
+        def run(job):
+            i, q, notebook, cells, calls, budget = job
+            return grading.run_question(notebook, cells, calls, tmp / f"job{i}" / q,
+                                        cell_timeout, budget)
+
+        with ThreadPoolExecutor(max(1, workers)) as pool:
+            done = list(pool.map(run, runs))
+        answers, problems, logs = {}, {}, {}
+        for (i, q, *_), (a, log, problem) in zip(runs, done):
+            answers.setdefault(i, {})[q] = a
+            logs.setdefault(i, {})[q] = log
+            if problem:
+                problems.setdefault(i, {})[q] = problem
+        # Step 3, trusted: the tests again, on the recorded answers; nothing of the sandbox runs.
+        for i, (student, exercise, path) in enumerate(jobs):
+            if i not in results:
+                info = manifest[exercise]["questions"]
+                per = grading.replay(release_dir / "autograder" / f"{exercise}.zip",
+                                     tmp / "replay" / str(i), recordings[exercise], answers[i],
+                                     problems.get(i, {}), {q: v["points"] for q, v in info.items()})
+                for q, r in per.items():
+                    r["cells"] = [c for c in logs[i][q] if c["status"] != "ok"][:20]
+                results[i] = {"questions": per}
+                meta = _metadata_exercise(path)
+                if meta and meta != exercise:
+                    results[i]["warning"] = (f"the notebook's metadata names {meta}, its file "
+                                             f"name {exercise}: graded as {exercise}")
+            rows.append(_write_result(out, submissions, used, manifest, jobs[i], results[i],
+                                      quiet, i, len(jobs)))
     finally:
-        for proc, *_ in running.values():
-            _kill(proc)
         shutil.rmtree(tmp, ignore_errors=True)
     rows.sort()
     with open(out / "summary.csv", "w", newline="") as f:
@@ -513,16 +470,26 @@ def grade(submissions, out=GRADES, release_dir=RELEASE, workers=2, cell_timeout=
     return rows
 
 
-def _kill(proc):
-    """End a grading process and everything it started in its process group.
-
-    Its kernel runs in a session of its own and exits by itself when its parent is gone
-    (ipykernel's parent poller)."""
-    try:
-        os.killpg(proc.pid, signal.SIGKILL)
-    except (ProcessLookupError, PermissionError):  # killed before it made its own group
-        proc.kill()
-    proc.join(5)
+def _write_result(out, submissions, used, manifest, job, result, quiet, i, n):
+    student, exercise, path = job
+    stem, k = exercise or "unknown", 1
+    while (student, stem) in used:
+        k += 1
+        stem = f"{exercise or 'unknown'}-{k}"
+    used.add((student, stem))
+    result.update(student=student, exercise=exercise or "unknown",
+                  file=str(path.relative_to(submissions)))
+    maximum = manifest[exercise]["maximum"] if exercise else 0.0
+    result["score"] = min(sum(q["score"] for q in result["questions"].values()), maximum)
+    result["maximum"] = maximum
+    (out / student).mkdir(parents=True, exist_ok=True)
+    (out / student / f"{stem}.json").write_text(json.dumps(result, indent=1) + "\n")
+    if not quiet:
+        note = f"  ({result.get('error') or result.get('warning')})" if (
+            result.get("error") or result.get("warning")) else ""
+        print(f"[{i + 1}/{n}] {result['file']}: {result['score']:g}/{maximum:g}{note}",
+              flush=True)
+    return student, result["exercise"], result["score"], maximum
 
 
 # ---------------------------------------------------------------------------------------------
@@ -542,14 +509,14 @@ def main(argv=None):
     g.add_argument("--workers", default=max(1, min(4, os.cpu_count() or 1)), type=int)
     g.add_argument("--cell-timeout", default=60.0, type=float,
                    help="seconds a cell of a submission may run (default 60)")
-    g.add_argument("--submission-timeout", default=None, type=float,
-                   help="seconds for a whole submission (default from the cell limits)")
+    g.add_argument("--question-timeout", default=None, type=float,
+                   help="seconds for one question's sandboxed run (default from the limits)")
     args = p.parse_args(argv)
     if args.command == "release":
         release(args.out, args.pages)
     else:
         grade(args.submissions, args.out, args.release, args.workers, args.cell_timeout,
-              submission_timeout=args.submission_timeout)
+              question_timeout=args.question_timeout)
 
 
 if __name__ == "__main__":
