@@ -315,7 +315,7 @@ def graded(release, tmp_path_factory):
     mp = pytest.MonkeyPatch()
     # Shorter limits than a class gets (30 s a check, 60 s a cell), so that the endless loops
     # cost little, with room for a busy CI machine; the sandboxes inherit the variable.
-    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "10")
+    mp.setenv("LIELIB_EXERCISE_TIME_LIMIT", "15")
     import contextlib
     import io
     log = io.StringIO()
@@ -323,7 +323,7 @@ def graded(release, tmp_path_factory):
     try:
         with contextlib.redirect_stdout(log):
             rows = exercises.grade(folder, grades, out, workers=2, cell_timeout=20.0,
-                                   question_timeout=240.0)
+                                   question_timeout=150.0)
     finally:
         mp.undo()
     changed = [str(p) for p, h in zips.items()
