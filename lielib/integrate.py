@@ -14,8 +14,8 @@ Methods (``solve(..., method=name)``), one function each:
 * ``"gallo_rk4"``: the Lie-group RK4 of Gallo eqs. (178)-(188) exactly as printed (classical
   RK4 weights on the stage velocities, no dexp^-1 correction) -- order 2 on a non-abelian
   group, 4 only when the stage velocities commute;
-* ``"rkmk4"``: Runge-Kutta-Munthe-Kaas of order 4 (Munthe-Kaas 1998; Iserles et al. 2000,
-  section 4): classical RK4 on the local coordinate ``theta`` of ``X = X_k Exp(theta)``, whose
+* ``"rkmk4"``: Runge-Kutta-Munthe-Kaas of order 4 (Munthe-Kaas 1998; Iserles et al. 2000):
+  classical RK4 on the local coordinate ``theta`` of ``X = X_k Exp(theta)``, whose
   ODE is ``theta' = J_r^-1(theta) f`` (the inverse right Jacobian is dexp^-1 in the body form);
 * ``"cg3"``: the three-stage Crouch-Grossman method of order 3 (Crouch and Grossman 1993;
   Hairer, Lubich and Wanner 2006, section IV.8.1): products of exponentials, no dexp^-1.
@@ -99,7 +99,7 @@ def gallo_rk4_step(f, G, t, X, h):
 
 
 def rkmk4_step(f, G, t, X, h):
-    """Runge-Kutta-Munthe-Kaas of order 4 (Munthe-Kaas 1998; Iserles et al. 2000, sec. 4).
+    """Runge-Kutta-Munthe-Kaas of order 4 (Munthe-Kaas 1998; Iserles et al. 2000).
 
     Near ``X_k`` write ``X(t_k + s) = X_k Exp(theta(s))``; then ``theta(0) = 0`` and
     ``theta' = J_r^-1(theta) f(t_k + s, X_k Exp(theta))``, an ODE in R^m solved by classical
