@@ -57,7 +57,8 @@ _SE3 = _Group("SE(3)", se3.exp, se3.jac_right_inv, 6)
 
 
 def _dexpinv(G, theta, v):
-    """``dexp^-1_theta(v) = J_r^-1(theta) v``, the body-form inverse of d Exp (batched)."""
+    """``J_r^-1(theta) v``: dexp^-1 in the body form (``dexp^-1_{-theta}`` in Iserles et al.'s
+    left-trivialised convention), batched."""
     return np.einsum("...ij,...j->...i", G.jac_right_inv(theta), v)
 
 
@@ -145,7 +146,8 @@ def cg3_step(f, G, t, X, h):
     return X @ G.exp(h * b1 * F1) @ G.exp(h * b2 * F2) @ G.exp(h * b3 * F3)
 
 
-#: The methods :func:`solve` knows, by name.
+#: The methods :func:`solve` knows, by name. Each is ``step(f, G, t_k, X_k, h) -> X_{k+1}``
+#: with ``G`` the group's record (``G.exp``, ``G.jac_right_inv``, ``G.dim``, ``G.name``).
 METHODS = {
     "euler": euler_step,
     "heun": heun_step,
