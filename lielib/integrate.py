@@ -147,7 +147,8 @@ def cg3_step(f, G, t, X, h):
 
 
 #: The methods :func:`solve` knows, by name. Each is ``step(f, G, t_k, X_k, h) -> X_{k+1}``
-#: with ``G`` the group's record (``G.exp``, ``G.jac_right_inv``, ``G.dim``, ``G.name``).
+#: with ``G`` the group's record (``G.exp``, ``G.jac_right_inv``, ``G.dim``, ``G.name``); a
+#: caller may register a variant of its own under a new name (the chapter and tests do).
 METHODS = {
     "euler": euler_step,
     "heun": heun_step,
