@@ -10,7 +10,7 @@ MESHCAT := book/_assets/meshcat
 # CI forces execution of every notebook; a user's rebuild may use the cache.
 EXECUTE ?= $(if $(CI),force,cache)
 
-.PHONY: venv assets book test lab exercises grade bench clean
+.PHONY: venv assets book pdf test lab exercises grade bench clean
 
 venv: $(STAMP)
 $(STAMP): requirements.txt pyproject.toml
@@ -40,6 +40,11 @@ $(MESHCAT)/main.min.js: $(STAMP)
 book: venv assets
 	EXECUTE=$(EXECUTE) $(PY) -m tools.build_book
 	@echo "The book: $(CURDIR)/_build/html/index.html"
+
+# The book as one PDF, printed from the HTML pages by the Chromium of the page tests.
+pdf: book
+	$(PY) -m tools.browser
+	$(PY) -m tools.pdf
 
 test: venv assets
 	$(PY) -m tools.browser

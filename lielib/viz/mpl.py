@@ -39,6 +39,15 @@ def apply_style():
     import matplotlib as mpl
 
     mpl.rcParams.update(RC)
+    # In a notebook, figures go out at twice the screen resolution ("retina", 220 dpi): sharp
+    # on a high-density screen and at print resolution in the book's PDF.
+    try:
+        from IPython import get_ipython
+        from matplotlib_inline.backend_inline import set_matplotlib_formats
+    except ImportError:
+        return
+    if get_ipython() is not None:
+        set_matplotlib_formats("retina")
 
 
 def _require_3d(ax, what):
