@@ -419,14 +419,14 @@ def optimize(graph, method="lm", *, poses=None, max_iterations=100, rtol=1e-7,
     ``GaussNewtonOptimizer`` does) and returns that last iterate.
 
     ``method="lm"``: Levenberg-Marquardt, ``(H + lambda D) dx = -g`` with ``D = diag(H)``
-    (``damping="marquardt"``, Marquardt's scaling) or ``D = I`` (``"identity"``, Levenberg's
-    and GTSAM's default). A step that lowers the cost is taken, one that does not is refused and tried
-    again with a larger ``lambda``: towards Gauss-Newton while the cost falls, towards the
-    scaled gradient (the "diagonal approximation" of Gallo 2022, end of section 3.2) while it
-    rises. ``update="nielsen"``: after a taken step ``lambda *= max(1/3, 1 - (2 rho - 1)^3)``
-    with ``rho`` the ratio of the actual to the predicted decrease, after a refused one
-    ``lambda *= nu, nu *= 2`` (Madsen, Nielsen and Tingleff 2004, eq. 3.16);
-    ``update="tenfold"``: divide or multiply by 10.
+    (``damping="marquardt"``, Marquardt's scaling) or ``D = I`` (``damping="identity"``, the
+    default, Levenberg's and GTSAM's). A step that lowers the cost is taken, one that does not
+    is refused and tried again with a larger ``lambda``: towards Gauss-Newton while the cost
+    falls, towards the scaled gradient (the "diagonal approximation" of Gallo 2022, end of
+    section 3.2) while it rises. ``update="nielsen"``: after a taken step
+    ``lambda *= max(1/3, 1 - (2 rho - 1)^3)`` with ``rho`` the ratio of the actual to the
+    predicted decrease, after a refused one ``lambda *= nu, nu *= 2`` (Madsen, Nielsen and
+    Tingleff 2004, eq. 3.16); ``update="tenfold"``: divide or multiply by 10.
 
     Stops when an iteration lowers the cost by less than ``rtol`` of it, after
     ``max_iterations``, or when LM's ``lambda`` passes ``max_lambda``. ``history``, if a list,
