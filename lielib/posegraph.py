@@ -343,8 +343,6 @@ class _Pattern:
         self.indices = (keys % n).astype(np.int32)
         cols = keys // n
         self.indptr = np.searchsorted(cols, np.arange(n + 1)).astype(np.int32)
-        self.diagonal = self.position[np.flatnonzero(r == c)]
-        self.diagonal = np.unique(self.diagonal)
         self.n, self.nnz = n, len(keys)
         g = np.stack([bi, bj], axis=1)[:, :, None] * 6 + np.arange(6)
         self.grad_keep = (g >= 0).reshape(-1)
