@@ -30,6 +30,7 @@ parts:
       - file: book/part4/index
         sections:
           - file: book/part4/integration
+          - file: book/part4/gauss-newton
   - caption: Appendices
     chapters:
       - file: book/appendices/index
