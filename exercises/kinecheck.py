@@ -1188,3 +1188,664 @@ question("mean_shift_in_sigmas", parts=(Part("", ()),), case=_point_case,
              "largest eigenvalue, not by the eigenvalue itself": (lambda d, v: (
                  np.array(d / v),))(*_shift_and_sigma(T, S, b))},
          forbidden=lambda: [_uncertainty().act, _uncertainty().jac_act], tol=1e-5)
+
+
+# =============================================================================================
+# Exercises for Parts I, II and IV (issue 20). References come from products of exact
+# rotations and frames, from numerical derivatives of exact models, or from lielib's modules
+# other than the formula a question asks for.
+
+Z_AXIS, Y_AXIS = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 14: points and frames
+
+
+def _frames_case(rng, edge):
+    T_wa, T_wb = random_pose(rng, 2.0), random_pose(rng, 2.0)
+    if edge:
+        T_wa = np.eye(4)
+    return ("frame A is the world frame" if edge else "random frames"), (
+        T_wa, T_wb, rng.normal(size=3))
+
+
+def _point_in_frame(T_wa, T_wb, p_b):
+    return (se3.act(se3.inverse(T_wa) @ T_wb, p_b),)
+
+
+def _naive_inverse(T):
+    """[R^T, -p]: the inverse with the translation not rotated back (a wrong answer)."""
+    G = np.eye(4)
+    G[:3, :3], G[:3, 3] = T[:3, :3].T, -T[:3, 3]
+    return G
+
+
+question("point_in_frame", parts=(Part("", (3,)),), case=_frames_case,
+         reference=_point_in_frame,
+         variants=lambda T_wa, T_wb, p: {
+             "the frames are composed the other way round: p_a = T_aw T_wb p_b with "
+             "T_aw = T_wa^-1, not T_wb^-1 T_wa": _point_in_frame(T_wb, T_wa, p),
+             "T_wa is used where its inverse belongs (T_wa T_wb p_b)": (
+                 se3.act(T_wa @ T_wb, p),),
+             "the inverse of [R, p] is [R^T, -R^T p]; here the translation -p was not rotated "
+             "back": (se3.act(_naive_inverse(T_wa) @ T_wb, p),)},
+         forbidden=lambda: [se3.inverse], tol=1e-10)
+
+
+def _vector_in_frame(T_wa, T_wb, v_b):
+    # A direction is the difference of two points: its image under a frame loses the origin.
+    return (_point_in_frame(T_wa, T_wb, v_b)[0] - _point_in_frame(T_wa, T_wb, 0 * v_b)[0],)
+
+
+question("vector_in_frame", parts=(Part("", (3,)),), case=_frames_case,
+         reference=_vector_in_frame,
+         variants=lambda T_wa, T_wb, v: {
+             "a direction (a free vector) is not moved by the translations of the frames: "
+             "only the rotations act on it": _point_in_frame(T_wa, T_wb, v),
+             "R_wa is used where R_wa^T belongs": (T_wa[:3, :3] @ T_wb[:3, :3] @ v,)},
+         forbidden=lambda: [se3.inverse], tol=1e-10)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 15: Euler angles
+
+
+def _zyx_case(rng, edge):
+    a = rng.uniform(-np.pi, np.pi, 3)
+    a[1] = rng.uniform(-1.4, 1.4)
+    if edge:
+        a[1] = np.pi / 2 * rng.choice([-1, 1])  # gimbal lock: the matrix is still defined
+    return ("pitch = +-pi/2" if edge else "random angles"), (a,)
+
+
+def _Rz_Ry_Rx(a):
+    return so3.exp(Z_AXIS * a[0]) @ so3.exp(Y_AXIS * a[1]) @ so3.exp(X_AXIS * a[2])
+
+
+question("zyx_to_matrix", parts=(Part("", (3, 3)),), case=_zyx_case,
+         reference=lambda a: (_Rz_Ry_Rx(a),),
+         variants=lambda a: {
+             "the elementary rotations are multiplied in the reverse order, Rx Ry Rz (the "
+             "extrinsic z, y, x sequence): intrinsic Z-Y'-X'' is Rz(yaw) Ry(pitch) Rx(roll)":
+                 (so3.exp(X_AXIS * a[2]) @ so3.exp(Y_AXIS * a[1]) @ so3.exp(Z_AXIS * a[0]),),
+             "the angles were converted from degrees, but they are already in radians":
+                 (_Rz_Ry_Rx(np.radians(a)),),
+             "the angles are taken in the order (roll, pitch, yaw); the input is (yaw, pitch, "
+             "roll)": (_Rz_Ry_Rx(a[::-1]),)},
+         forbidden=lambda: [_euler().to_matrix, _euler().from_matrix], tol=1e-10)
+
+
+def _euler():
+    from lielib import euler
+    return euler
+
+
+def _device_case(rng, edge):
+    a = rng.uniform(-np.pi, np.pi, 3)
+    a[1] = rng.uniform(-1.4, 1.4)
+    if edge:
+        a[1] = (np.pi / 2 - 10 ** rng.uniform(-7, -5)) * rng.choice([-1, 1])
+    R = so3.exp(X_AXIS * a[0]) @ so3.exp(Y_AXIS * a[1]) @ so3.exp(Z_AXIS * a[2])
+    return ("second angle within 1e-5 of +-pi/2" if edge else "random angles"), (R,)
+
+
+def _device_angles(R):
+    """The angles the device reports: R = Rx(a) Ry(b) Rz(c), |b| < pi/2 (the case is built so).
+
+    Recovered from R by minimising the misfit of the exact product, started from lielib's
+    decomposition (which is not the student's formula but must agree with it)."""
+    from scipy.optimize import least_squares
+
+    def misfit(a):
+        return (so3.exp(X_AXIS * a[0]) @ so3.exp(Y_AXIS * a[1]) @ so3.exp(Z_AXIS * a[2])
+                - R).ravel()
+    start = _euler().from_matrix(R, "XYZ")
+    return (least_squares(misfit, start, xtol=1e-15, ftol=1e-15, gtol=1e-15).x,)
+
+
+question("device_angles", parts=(Part("", (3,)),), case=_device_case,
+         reference=_device_angles,
+         variants=lambda R: {
+             "these are the Z-Y'-X'' (yaw, pitch, roll) angles of R: the device's sequence is "
+             "another one (look at which angle moves which column of the data)":
+                 (_euler().from_matrix(R, "ZYX"),),
+             "these are the device's angles in reverse order": (_device_angles(R)[0][::-1],),
+             "these are the angles of R^T, the inverse rotation": (
+                 _euler().from_matrix(R.T, "XYZ"),),
+             "the angles are in degrees; the device reports radians": (
+                 np.degrees(_device_angles(R)[0]),)},
+         forbidden=lambda: [_euler().to_matrix, _euler().from_matrix], tol=1e-7)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 16: quaternions
+
+
+def _quat():
+    from lielib import quaternion
+    return quaternion
+
+
+def _rotation_case_q(rng, edge):
+    u = random_unit(rng)
+    if edge:
+        gap = 10 ** rng.uniform(-11, -9)
+        return f"angle pi - {gap:.1e}", (so3.exp(u * (np.pi - gap)),)
+    return "random rotation", (so3.exp(u * rng.uniform(0.1, 3.0)),)
+
+
+def _quat_of(R):
+    """(cos(theta/2), sin(theta/2) u) from the axis and angle, found as the eigenvector of R
+    for the eigenvalue 1 and the angle of R about it (not a quaternion formula), w >= 0."""
+    vals, vecs = np.linalg.eig(R)
+    u = np.real(vecs[:, np.argmin(np.abs(vals - 1))])
+    u /= np.linalg.norm(u)
+    # The angle about u: R v for a v perpendicular to u.
+    v = np.cross(u, X_AXIS if abs(u[0]) < 0.9 else Y_AXIS)
+    v /= np.linalg.norm(v)
+    theta = math.atan2(np.cross(v, R @ v) @ u, v @ R @ v)
+    if theta < 0:
+        u, theta = -u, -theta
+    return (np.concatenate([[math.cos(theta / 2)], math.sin(theta / 2) * u]),)
+
+
+def _quat_variants(R):
+    (q,) = _quat_of(R)
+    return {"the quaternion is scalar-last (x, y, z, w); the book's is scalar-first (w, x, y, z)":
+                (np.roll(q, -1),),
+            "this is the quaternion of R^T (the vector part has the wrong sign)":
+                (q * np.array([1.0, -1, -1, -1]),),
+            "the sign is not canonical: return the quaternion with w >= 0": (-q,)}
+
+
+question("quat_from_matrix", parts=(Part("", (4,)),), case=_rotation_case_q,
+         reference=_quat_of, variants=_quat_variants,
+         forbidden=lambda: [_quat().from_matrix, so3.log, so3.to_axis_angle, so3.minus,
+                            so3.minus_left], tol=1e-7)
+
+
+def _rotate_case(rng, edge):
+    u = random_unit(rng)
+    theta = np.pi if edge else rng.uniform(0.1, 3.0)
+    q = np.concatenate([[math.cos(theta / 2)], math.sin(theta / 2) * u])
+    return ("half turn, w = 0" if edge else "random quaternion"), (q, rng.normal(size=3))
+
+
+def _rotate(q, v):
+    return (so3.exp(q[1:] / max(np.linalg.norm(q[1:]), 1e-300)
+                    * 2 * math.atan2(np.linalg.norm(q[1:]), q[0])) @ v,)
+
+
+question("quat_rotate", parts=(Part("", (3,)),), case=_rotate_case, reference=_rotate,
+         variants=lambda q, v: {
+             "this is q* v q, the inverse rotation: a unit quaternion rotates v as q v q*":
+                 (_rotate(q * np.array([1.0, -1, -1, -1]), v)[0],),
+             "q was read scalar-last: the book's quaternions are (w, x, y, z)": (
+                 _rotate(np.roll(q, 1), v)[0],)},
+         forbidden=lambda: [_quat().rotate, _quat().to_matrix], tol=1e-10)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 17: the right Jacobian of SO(3) and its inverse
+
+
+def _jac_case(rng, edge):
+    u = random_unit(rng)
+    if edge:
+        theta = 10 ** rng.uniform(-9, -5) if rng.random() < 0.7 else 0.0
+        return (f"|phi| = {theta:.1e}"), (u * theta,)
+    return "random phi", (u * rng.uniform(0.2, 2.8),)
+
+
+def _jr_inv_numeric(phi):
+    """d/d delta Log(Exp(phi) Exp(delta)) at delta = 0 (the definition of J_r^-1)."""
+    return jacobian(lambda d: so3.log(so3.exp(phi) @ so3.exp(d)), np.zeros(3))
+
+
+def _jr_numeric(phi):
+    """d/d delta Log(Exp(phi)^-1 Exp(phi + delta)) at 0 (the definition of J_r)."""
+    return jacobian(lambda d: so3.log(so3.exp(phi).T @ so3.exp(phi + d)), np.zeros(3))
+
+
+JACOBIAN_FORBIDDEN = lambda: [so3.jac_right, so3.jac_left, so3.jac_right_inv,  # noqa: E731
+                              so3.jac_left_inv, se3.jac_right, se3.jac_left,
+                              se3.jac_right_inv, se3.jac_left_inv]
+
+question("jac_right_inv", parts=(Part("", (3, 3)),), case=_jac_case,
+         reference=lambda phi: (_jr_inv_numeric(phi),),
+         variants=lambda phi: {
+             "this is the LEFT Jacobian's inverse J_l^-1 (the sign of the 1/2 skew(phi) term "
+             "tells them apart)": (_jr_inv_numeric(-phi),),
+             "this is J_r itself, not its inverse": (_jr_numeric(phi),),
+             "only the first-order part I + 1/2 skew(phi) is there: the skew(phi)^2 term is "
+             "missing": (np.eye(3) + 0.5 * so3.hat(phi),)},
+         forbidden=JACOBIAN_FORBIDDEN, tol=1e-6)
+
+question("jac_right", parts=(Part("", (3, 3)),), case=_jac_case,
+         reference=lambda phi: (_jr_numeric(phi),),
+         variants=lambda phi: {
+             "this is the LEFT Jacobian J_l (the sign of the skew(phi) term tells them apart)":
+                 (_jr_numeric(-phi),),
+             "this is J_r^-1, not J_r": (_jr_inv_numeric(phi),),
+             "only the first-order part I - 1/2 skew(phi) is there: the skew(phi)^2 term is "
+             "missing": (np.eye(3) - 0.5 * so3.hat(phi),)},
+         forbidden=JACOBIAN_FORBIDDEN, tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 18: the screw of a rigid motion
+
+
+def _screw_case(rng, edge):
+    u = random_unit(rng)
+    theta = np.pi - 1e-9 if edge else rng.uniform(0.3, 2.8)
+    c = rng.normal(size=3)
+    c -= (c @ u) * u
+    return ("a turn by nearly pi" if edge else "random screw"), (u, c, theta, rng.normal())
+
+
+def _screw_motion(u, c, theta, d):
+    """Translate the axis to the origin, rotate about it and slide along it, translate back."""
+    def shift(v):
+        return frame(np.eye(3), v)
+    return (shift(c) @ frame(rot(u, theta), d * u) @ shift(-c),)
+
+
+def _screw_of(T):
+    """(u, c, theta, d) of T: the rotation's axis and angle from its eigenvector, d = u . t,
+    c the point of the axis nearest the origin, by least squares on (I - R) c = t - d u."""
+    R, t = T[:3, :3], T[:3, 3]
+    (q,) = _quat_of(R)
+    s = np.linalg.norm(q[1:])
+    u, theta = q[1:] / s, 2 * math.atan2(s, q[0])
+    d = float(u @ t)
+    A = np.vstack([np.eye(3) - R, u[None, :]])
+    c = np.linalg.lstsq(A, np.concatenate([t - d * u, [0.0]]), rcond=None)[0]
+    return u, c, np.array(theta), np.array(d)
+
+
+def _screw_of_case(rng, edge):
+    desc, args = _screw_case(rng, edge)
+    return desc, (_screw_motion(*args)[0],)
+
+
+SCREW_PARTS = (Part("u", (3,)), Part("c", (3,)), Part("theta", ()), Part("d", ()))
+
+question("screw_of", parts=SCREW_PARTS, case=_screw_of_case, reference=_screw_of,
+         variants=lambda T: (lambda u, c, th, d: {
+             "theta is in degrees; work in radians": (u, c, np.degrees(th), d),
+             "c is on the wrong side of the origin: solve (I - R) c = t - d u": (u, -c, th, d),
+             "d is the length of the whole translation |t|; it is the part along the axis, "
+             "u . t": (u, c, th, np.array(np.linalg.norm(T[:3, 3]))),
+             "u and theta belong to R^T (the opposite turn): the axis is the eigenvector of R "
+             "and theta is measured by the right-hand rule about it": (-u, c, th, -d)})(
+                 *_screw_of(T)),
+         forbidden=lambda: [so3.log, so3.to_axis_angle, se3.log, _dualquat().to_screw,
+                            _dualquat().log], tol=1e-7)
+
+question("screw_motion", parts=(Part("", (4, 4)),), case=_screw_case, reference=_screw_motion,
+         variants=lambda u, c, theta, d: {
+             "the translation of the axis is (R - I) c; it is (I - R) c + d u": (
+                 frame(rot(u, theta), (rot(u, theta) - np.eye(3)) @ c + d * u),),
+             "the slide d u along the axis is missing": _screw_motion(u, c, theta, 0.0),
+             "theta was converted from degrees, but it is already in radians":
+                 _screw_motion(u, c, np.radians(theta), d)},
+         forbidden=lambda: [se3.exp, _dualquat().from_screw, _dualquat().exp], tol=1e-10)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 19: dual quaternions and ScLERP
+
+
+def _dualquat():
+    from lielib import dualquat
+    return dualquat
+
+
+def _dq_case(rng, edge):
+    T = random_pose(rng, 2.0)
+    if edge:
+        T[:3, :3] = so3.exp(random_unit(rng) * (np.pi - 1e-10))
+    return ("rotation by nearly pi" if edge else "random pose"), (T,)
+
+
+def _dq_of(T):
+    """(q_r, q_d) with q_d = 1/2 t q_r: q_r from the axis and angle, the product written out."""
+    (qr,) = _quat_of(T[:3, :3])
+    t = T[:3, 3]
+    w, v = qr[0], qr[1:]
+    # (0, t) (w, v) = (-t . v, w t + t x v)
+    qd = 0.5 * np.concatenate([[-(t @ v)], w * t + np.cross(t, v)])
+    return (np.concatenate([qr, qd]),)
+
+
+def _dq_variants(T):
+    (dq,) = _dq_of(T)
+    t = T[:3, 3]
+    qr = dq[:4]
+    w, v = qr[0], qr[1:]
+    qd_right = 0.5 * np.concatenate([[-(t @ v)], w * t + np.cross(v, t)])
+    return {"the dual part is 1/2 q_r t; it is 1/2 t q_r (translation applied after the "
+            "rotation)": (np.concatenate([qr, qd_right]),),
+            "the factor 1/2 of the dual part is missing": (
+                np.concatenate([qr, 2 * dq[4:]]),),
+            "the quaternions are scalar-last; the book's are (w, x, y, z)": (
+                np.concatenate([np.roll(qr, -1), np.roll(dq[4:], -1)]),)}
+
+
+question("dq_from_pose", parts=(Part("", (8,)),), case=_dq_case, reference=_dq_of,
+         variants=_dq_variants,
+         forbidden=lambda: [_dualquat().from_matrix, _dualquat().from_rt, _quat().from_matrix,
+                            so3.log, so3.to_axis_angle], tol=1e-7)
+
+
+def _sclerp_case(rng, edge):
+    T0 = random_pose(rng, 2.0)
+    if edge:
+        T1 = T0 @ frame(np.eye(3), rng.normal(size=3))
+        return "pure translation between the poses", (T0, T1, rng.uniform(0.1, 0.9))
+    xi = np.concatenate([rng.normal(size=3), random_unit(rng) * rng.uniform(0.3, 2.5)])
+    return "random poses", (T0, T0 @ se3.exp(xi), rng.uniform(0.1, 0.9))
+
+
+def _geodesic(T0, T1, t):
+    return (T0 @ se3.exp(t * se3.log(se3.inverse(T0) @ T1)),)
+
+
+def _decoupled(T0, T1, t):
+    R = so3.slerp(T0[:3, :3], T1[:3, :3], t)
+    return (frame(R, (1 - t) * T0[:3, 3] + t * T1[:3, 3]),)
+
+
+question("sclerp", parts=(Part("", (4, 4)),), case=_sclerp_case, reference=_geodesic,
+         variants=lambda T0, T1, t: {
+             "this interpolates the rotation (SLERP) and the translation (linearly) apart; "
+             "ScLERP moves along the screw from T0 to T1, which couples them":
+                 _decoupled(T0, T1, t),
+             "t and 1 - t are swapped: at t = 0 the result must be T0": _geodesic(T0, T1, 1 - t),
+             "the relative motion is taken as T1 T0^-1 but applied on the right of T0":
+                 (T0 @ se3.exp(t * se3.log(T1 @ se3.inverse(T0))),)},
+         forbidden=lambda: [_dualquat().sclerp, _dualquat().power, se3.interpolate,
+                            so3.slerp], tol=1e-8)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 20: integration on SO(3)
+
+
+def _integ():
+    from lielib import integrate
+    return integrate
+
+
+def _ode_case(rng, edge):
+    W = rng.normal(size=(3, 3)) * np.array([[1.0], [0.5], [0.3]])
+    h = 0.5 if edge else rng.uniform(0.05, 0.3)
+    return ("a long step, h = 0.5" if edge else "random rates"), (
+        W, rng.uniform(0, 1), so3.random(rng), h)
+
+
+def _body_rate(W):
+    """omega(t) = W[0] + t W[1] + t^2 W[2], the body angular velocity: R' = R skew(omega)."""
+    return lambda t, R: W[0] + t * W[1] + t * t * W[2]
+
+
+def _rkmk4(W, t, R, h):
+    return (_integ().rkmk4_step(_body_rate(W), so3, t, R, h),)
+
+
+def _plain_rk4(W, t, R, h):
+    """RK4 in the algebra without the dexp^-1 correction (a wrong answer)."""
+    w = _body_rate(W)
+    k1, k2, k3 = w(t, R), w(t + h / 2, R), w(t + h / 2, R)
+    k4 = w(t + h, R)
+    return (R @ so3.exp(h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)),)
+
+
+def _left_rkmk4(W, t, R, h):
+    """The rates read as spatial, R' = skew(omega) R (a wrong answer): that is
+    (R^T)' = R^T skew(-omega), so integrate R^T with the rates -omega and transpose back."""
+    return (_integ().rkmk4_step(_body_rate(-W), so3, t, R.T, h).T,)
+
+
+question("rkmk4_step", parts=(Part("", (3, 3)),), case=_ode_case, reference=_rkmk4,
+         variants=lambda W, t, R, h: {
+             "the stages must be carried back by J_r^-1 (dexp^-1): this is classical RK4 on "
+             "the rates with the stage corrections left out": _plain_rk4(W, t, R, h),
+             "the rates were applied on the left, R Exp(.) is right: R' = R skew(omega)":
+                 _left_rkmk4(W, t, R, h),
+             "this is one Lie-Euler step, R Exp(h omega(t)), not RKMK4": (
+                 R @ so3.exp(h * _body_rate(W)(t, R)),)},
+         forbidden=lambda: [_integ().rkmk4_step, _integ().gallo_rk4_step, _integ().solve,
+                            _integ().cg3_step, _integ().heun_step], tol=1e-9)
+
+
+def _lie_euler(W, t, R, h):
+    return (_integ().euler_step(_body_rate(W), so3, t, R, h),)
+
+
+question("lie_euler_step", parts=(Part("", (3, 3)),), case=_ode_case, reference=_lie_euler,
+         variants=lambda W, t, R, h: {
+             "R + h R skew(omega) leaves the group (its columns are no longer orthonormal): "
+             "step with R Exp(h omega)": (R + h * R @ so3.hat(_body_rate(W)(t, R)),),
+             "the rates were applied on the left, Exp(h omega) R; here R' = R skew(omega)": (
+                 so3.exp(h * _body_rate(W)(t, R)) @ R,),
+             "omega was taken at t + h; explicit Euler takes it at the start of the step": (
+                 R @ so3.exp(h * _body_rate(W)(t + h, R)),)},
+         forbidden=lambda: [_integ().euler_step, _integ().solve], tol=1e-10)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 21: one Gauss-Newton step
+
+
+def _averaging_case(rng, edge):
+    n = int(rng.integers(3, 7))
+    centre = so3.random(rng)
+    spread = 0.05 if edge else 0.6
+    Rs = np.stack([centre @ so3.exp(rng.normal(size=3) * spread) for _ in range(n)])
+    R = centre @ so3.exp(rng.normal(size=3) * 0.3)
+    return (f"{n} rotations close together" if edge else f"{n} spread rotations"), (Rs, R)
+
+
+def _averaging_residuals(Rs, R):
+    return lambda d: np.concatenate([so3.log(Ri.T @ R @ so3.exp(d)) for Ri in Rs])
+
+
+def _gn_delta(Rs, R):
+    r = _averaging_residuals(Rs, R)
+    J = jacobian(r, np.zeros(3))
+    return -np.linalg.solve(J.T @ J, J.T @ r(np.zeros(3)))
+
+
+def _gn_step(Rs, R):
+    return (R @ so3.exp(_gn_delta(Rs, R)),)
+
+
+def _mean_residual_step(Rs, R):
+    r = _averaging_residuals(Rs, R)(np.zeros(3)).reshape(-1, 3)
+    return (R @ so3.exp(-r.mean(axis=0)),)
+
+
+question("gauss_newton_step", parts=(Part("", (3, 3)),), case=_averaging_case,
+         reference=_gn_step,
+         variants=lambda Rs, R: {
+             "the Jacobian of each residual is J_r^-1(r_i), not the identity: this step is "
+             "minus the mean residual": _mean_residual_step(Rs, R),
+             "the step has the wrong sign: Gauss-Newton solves J^T J delta = -J^T r": (
+                 R @ so3.exp(-_gn_delta(Rs, R)),),
+             "the update is applied on the left, Exp(delta) R; the residuals were linearised "
+             "for R Exp(delta)": (so3.exp(_gn_delta(Rs, R)) @ R,)},
+         forbidden=lambda: JACOBIAN_FORBIDDEN()[:2] + [so3.jac_left_inv], tol=1e-6)
+
+
+def _gn_cost_case(rng, edge):
+    return _averaging_case(rng, edge)
+
+
+question("averaging_cost", parts=(Part("", ()),), case=_gn_cost_case,
+         reference=lambda Rs, R: (np.array(0.5 * np.sum(_averaging_residuals(Rs, R)(
+             np.zeros(3)) ** 2)),),
+         variants=lambda Rs, R: {
+             "the factor 1/2 of the cost is missing": (np.array(np.sum(_averaging_residuals(
+                 Rs, R)(np.zeros(3)) ** 2)),),
+             "this sums the Frobenius distances ||R_i - R||^2 / 2, not the squared angles": (
+                 np.array(0.5 * sum(np.sum((Ri - R) ** 2) for Ri in Rs)),)},
+         tol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 22: point registration and target registration error
+
+
+def _registration_case(rng, edge):
+    n = int(rng.integers(4, 8))
+    A = rng.normal(size=(n, 3)) * 50.0
+    if edge:
+        A[:, 2] = 0.0  # coplanar fiducials: the SVD alone may return a reflection
+    T = random_pose(rng, 100.0)
+    B = se3.act(T, A) + rng.normal(size=(n, 3)) * 0.5
+    return (f"{n} coplanar fiducials" if edge else f"{n} fiducials"), (A, B)
+
+
+def _registration_fit(A, B):
+    """argmin over (R, t) of sum |R a_k + t - b_k|^2, by least squares on SO(3) x R^3 started
+    from the pose that maps the first three points (no closed-form registration)."""
+    from scipy.optimize import least_squares
+    R0 = _three_point_rotation(A, B)
+    t0 = B.mean(0) - R0 @ A.mean(0)
+
+    def misfit(x):
+        return ((R0 @ so3.exp(x[:3]) @ A.T).T + t0 + x[3:] - B).ravel()
+    x = least_squares(misfit, np.zeros(6), xtol=1e-15, ftol=1e-15, gtol=1e-15).x
+    return R0 @ so3.exp(x[:3]), t0 + x[3:]
+
+
+def _three_point_rotation(A, B):
+    """The rotation taking the triad built from points 0, 1, 2 of A to that of B (a start)."""
+    def triad(P):
+        e1 = P[1] - P[0]
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(e1, P[2] - P[0])
+        e2 /= np.linalg.norm(e2)
+        return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
+    return triad(B) @ triad(A).T
+
+
+def _naive_svd(A, B, centre=True):
+    a, b = (A - A.mean(0), B - B.mean(0)) if centre else (A, B)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    R = Vt.T @ U.T
+    return R, B.mean(0) - R @ A.mean(0)
+
+
+question("register", parts=(Part("R", (3, 3)), Part("t", (3,))), case=_registration_case,
+         reference=_registration_fit,
+         variants=lambda A, B: {
+             "this maps B onto A; the exercise asks for b = R a + t": (
+                 lambda R, t: (R.T, -R.T @ t))(*_registration_fit(A, B)),
+             "the rotation is R^T: with H = sum a_k b_k^T = U S V^T, R = V U^T": (
+                 _registration_fit(A, B)[0].T, None),
+             "the centroids must be removed before the SVD": _naive_svd(A, B, centre=False),
+             "the SVD returned a reflection (det R = -1): flip the sign of the last column of "
+             "V": _naive_svd(A, B)},
+         tol=1e-7)
+
+
+def _tre_case(rng, edge):
+    n = int(rng.integers(4, 8))
+    A = rng.normal(size=(n, 3)) * rng.uniform(20, 60, 3)
+    target = A.mean(0) + (np.zeros(3) if edge else rng.normal(size=3) * 80.0)
+    return ("target at the centroid" if edge else f"{n} fiducials, random target"), (
+        A, target, rng.uniform(0.1, 1.0))
+
+
+def _target_jacobian(A, target):
+    """d (R^ target + t^) / d (noise on the measured fiducials), by central differences of the
+    registration (points registered onto themselves: the TRE does not depend on the pose)."""
+    def mapped(e):
+        R, t = _naive_svd_proper(A, A + e.reshape(A.shape))
+        return R @ target + t
+    return jacobian(mapped, np.zeros(A.size), h=1e-5)
+
+
+def _naive_svd_proper(A, B):
+    a, b = A - A.mean(0), B - B.mean(0)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T))])
+    R = Vt.T @ D @ U.T
+    return R, B.mean(0) - R @ A.mean(0)
+
+
+def _tre(A, target, sigma):
+    J = _target_jacobian(A, target)
+    return (np.array(sigma * math.sqrt(np.sum(J ** 2))),)
+
+
+question("tre_rms", parts=(Part("", ()),), case=_tre_case, reference=_tre,
+         variants=lambda A, target, sigma: {
+             "FLE is the RMS length of the 3-D localisation error, sqrt(3) sigma, not sigma "
+             "(one axis)": (_tre(A, target, sigma)[0] / math.sqrt(3),),
+             "the first term alone, FLE / sqrt(N): the term of the target's distance from the "
+             "principal axes is missing": (np.array(math.sqrt(3) * sigma / math.sqrt(len(A))),),
+             "this is TRE squared; the question asks for the RMS TRE": (
+                 _tre(A, target, sigma)[0] ** 2,)},
+         tol=1e-5)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 23: an EKF update on SO(3), with the reset
+
+
+GRAVITY = np.array([0.0, 0.0, -9.81])
+
+
+def _ekf_case(rng, edge):
+    R_true = so3.random(rng)
+    P = random_covariance(rng, 3, 0.2)
+    R = R_true @ so3.exp(rng.multivariate_normal(np.zeros(3), P))
+    sigma = rng.uniform(0.2, 1.0)
+    y = R_true.T @ GRAVITY + rng.normal(size=3) * sigma
+    if edge:
+        y = R.T @ GRAVITY  # no innovation: the update leaves the mean where it is
+    return ("zero innovation" if edge else "random state and measurement"), (
+        R, P, GRAVITY.copy(), y, np.array(sigma))
+
+
+def _ekf_pieces(R, P, g, y, sigma, sign=1.0):
+    H = sign * jacobian(lambda d: (R @ so3.exp(d)).T @ g, np.zeros(3))
+    S = H @ P @ H.T + sigma ** 2 * np.eye(3)
+    K = P @ H.T @ np.linalg.inv(S)
+    delta = K @ (y - R.T @ g)
+    P_post = (np.eye(3) - K @ H) @ P
+    return delta, P_post
+
+
+def _reset_jacobian(delta):
+    """d/d e Log(Exp(delta)^-1 Exp(delta + e)) at 0: the error about the new mean."""
+    return jacobian(lambda e: so3.log(so3.exp(delta).T @ so3.exp(delta + e)), np.zeros(3))
+
+
+def _ekf_update(R, P, g, y, sigma, sign=1.0):
+    delta, P_post = _ekf_pieces(R, P, g, y, sigma, sign)
+    G = _reset_jacobian(delta)
+    return R @ so3.exp(delta), G @ P_post @ G.T
+
+
+def _ekf_variants(R, P, g, y, sigma):
+    delta, P_post = _ekf_pieces(R, P, g, y, sigma)
+    G = _reset_jacobian(delta)
+    return {
+        "the reset is missing: after moving the mean to R Exp(delta) the covariance must be "
+        "carried to the new mean, P <- J_r(delta) P J_r(delta)^T": (R @ so3.exp(delta), P_post),
+        "the reset uses J_r(delta)^T (or J_l) where J_r(delta) belongs": (
+            R @ so3.exp(delta), G.T @ P_post @ G),
+        "H has the wrong sign: d/d delta (R Exp(delta))^T g = +skew(R^T g)": _ekf_update(
+            R, P, g, y, sigma, -1.0),
+        "the correction is applied on the left, Exp(delta) R; the error is on the right": (
+            so3.exp(delta) @ R, None)}
+
+
+question("ekf_update", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_ekf_case,
+         reference=_ekf_update, variants=_ekf_variants, tol=1e-6)
