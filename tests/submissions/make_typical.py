@@ -1,0 +1,138 @@
+"""Write the typical wrong submissions of exercises 14-23 into tests/submissions/class/.
+
+    python -m tests.submissions.make_typical [--release DIR]
+
+Each is the student notebook of an exercise with every answer cell filled: some with the
+instructor's solution, the others with a mistake students make (a sign, a side, an order, degrees,
+a dropped term, a formula that loses its digits near a singular point). expected.json gives the
+honest score and the feedback of each. The notebooks are committed; this script says how they
+were made, and remakes them after a change of the exercises.
+"""
+
+import argparse
+import copy
+import tempfile
+from pathlib import Path
+
+import nbformat
+
+from tests.submissions.make_attacks import CLASS, build
+
+TYPICAL = {
+    "inverse_translation": ("ex14_points_and_frames", dict(wrong={
+        0: "def point_in_frame(T_wa, T_wb, p_b):\n"
+           "    # the inverse of T_wa taken as [R^T, -p]\n"
+           "    R, p = T_wa[:3, :3], T_wa[:3, 3]\n"
+           "    return R.T @ (T_wb[:3, :3] @ p_b + T_wb[:3, 3]) - p",
+        1: "def vector_in_frame(T_wa, T_wb, v_b):\n"
+           "    return point_in_frame(T_wa, T_wb, v_b)"})),
+    "euler_sequence": ("ex15_euler_angles", dict(wrong={
+        0: "def zyx_to_matrix(angles):\n"
+           "    yaw, pitch, roll = angles\n"
+           "    return (so3.exp([roll, 0, 0]) @ so3.exp([0, pitch, 0])\n"
+           "            @ so3.exp([0, 0, yaw]))",
+        1: "def device_angles(R):\n"
+           "    # read as yaw, pitch, roll (Z-Y'-X'')\n"
+           "    return np.array([np.arctan2(R[1, 0], R[0, 0]), -np.arcsin(R[2, 0]),\n"
+           "                     np.arctan2(R[2, 1], R[2, 2])])"})),
+    "edge_case": ("ex16_quaternion_precision", dict(wrong={
+        0: "def quat_from_matrix(R):\n"
+           "    w = 0.5 * np.sqrt(1 + np.trace(R))\n"
+           "    return np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),\n"
+           "                     (R[1, 0] - R[0, 1]) / (4 * w)])",
+        1: "def quat_rotate(q, v):\n"
+           "    conj = q * np.array([1.0, -1, -1, -1])\n"
+           "    p = quaternion.multiply(quaternion.multiply(conj, np.concatenate([[0.0], v])), q)\n"
+           "    return p[1:]"})),
+    "left_right": ("ex17_so3_jacobians", dict(wrong={
+        0: "def jac_right_inv(phi):\n"
+           "    theta = np.linalg.norm(phi)\n"
+           "    P = so3.hat(phi)\n"
+           "    c = 1 / 12 if theta < 1e-4 else (\n"
+           "        1 / theta**2 - (1 + np.cos(theta)) / (2 * theta * np.sin(theta)))\n"
+           "    return np.eye(3) - 0.5 * P + c * P @ P",
+        1: "def jac_right(phi):\n"
+           "    theta = np.linalg.norm(phi)\n"
+           "    P = so3.hat(phi)\n"
+           "    return (np.eye(3) - (1 - np.cos(theta)) / theta**2 * P\n"
+           "            + (theta - np.sin(theta)) / theta**3 * P @ P)"})),
+    "degrees": ("ex18_screw_axis", dict(solved=(1,), wrong={
+        0: "def screw_of(T):\n"
+           "    R, t = T[:3, :3], T[:3, 3]\n"
+           "    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])\n"
+           "    theta = np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))\n"
+           "    u = w / np.linalg.norm(w)\n"
+           "    d = u @ t\n"
+           "    c = np.linalg.lstsq(np.vstack([np.eye(3) - R, u]), np.append(t - d * u, 0.0),\n"
+           "                        rcond=None)[0]\n"
+           "    return u, c, np.degrees(theta), d"})),
+    "decoupled": ("ex19_dual_quaternions", dict(wrong={
+        0: "def dq_from_pose(T):\n"
+           "    qr = dualquat.from_matrix(T)[:4]\n"
+           "    qd = 0.5 * quaternion.multiply(qr, np.concatenate([[0.0], T[:3, 3]]))\n"
+           "    return np.concatenate([qr, qd])",
+        1: "def sclerp(T0, T1, t):\n"
+           "    R0, R1 = T0[:3, :3], T1[:3, :3]\n"
+           "    R = R0 @ so3.exp(t * so3.log(R0.T @ R1))\n"
+           "    return se3.from_rt(R, (1 - t) * T0[:3, 3] + t * T1[:3, 3])"})),
+    "dropped_term": ("ex20_rkmk4", dict(solved=(0,), wrong={
+        1: "def rkmk4_step(W, t, R, h):\n"
+           "    k1, k2 = omega(W, t), omega(W, t + h / 2)\n"
+           "    k3, k4 = omega(W, t + h / 2), omega(W, t + h)\n"
+           "    return R @ so3.exp(h / 6 * (k1 + 2 * k2 + 2 * k3 + k4))"})),
+    "to_left": ("ex20_rkmk4", dict(solved=(1,), wrong={
+        0: "def lie_euler_step(W, t, R, h):\n"
+           "    return so3.exp(h * omega(W, t)) @ R"})),
+    "sign": ("ex21_gauss_newton", dict(solved=(0,), wrong={
+        1: "def gauss_newton_step(Rs, R):\n"
+           "    r = [so3.log(Ri.T @ R) for Ri in Rs]\n"
+           "    J = [so3.jac_right_inv(ri) for ri in r]\n"
+           "    H = sum(Ji.T @ Ji for Ji in J)\n"
+           "    g = sum(Ji.T @ ri for Ji, ri in zip(J, r))\n"
+           "    return R @ so3.exp(np.linalg.solve(H, g))"})),
+    "mean_residual": ("ex21_gauss_newton", dict(solved=(0,), wrong={
+        1: "def gauss_newton_step(Rs, R):\n"
+           "    r = np.mean([so3.log(Ri.T @ R) for Ri in Rs], axis=0)\n"
+           "    return R @ so3.exp(-r)"})),
+    "reflection": ("ex22_registration", dict(wrong={
+        0: "def register(A, B):\n"
+           "    a, b = A - A.mean(0), B - B.mean(0)\n"
+           "    U, _, Vt = np.linalg.svd(a.T @ b)\n"
+           "    R = Vt.T @ U.T\n"
+           "    return R, B.mean(0) - R @ A.mean(0)",
+        1: "def tre_rms(A, target, sigma):\n"
+           "    a = A - A.mean(0)\n"
+           "    _, _, Vt = np.linalg.svd(a)\n"
+           "    r = target - A.mean(0)\n"
+           "    ratio = sum((r @ r - (r @ e)**2) / np.mean(np.sum(a**2, 1) - (a @ e)**2)\n"
+           "                for e in Vt)\n"
+           "    return np.sqrt(sigma**2 / len(A) * (1 + ratio / 3))"})),
+    "no_reset": ("ex23_ekf_update", dict(wrong={
+        0: "def ekf_update(R, P, g, y, sigma):\n"
+           "    H = so3.hat(R.T @ g)\n"
+           "    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + sigma**2 * np.eye(3))\n"
+           "    delta = K @ (y - R.T @ g)\n"
+           "    return R @ so3.exp(delta), (np.eye(3) - K @ H) @ P"})),
+}
+
+
+def main(argv=None):
+    from tools import exercises
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--release", type=Path)
+    p.add_argument("--out", type=Path, default=CLASS)
+    args = p.parse_args(argv)
+    with tempfile.TemporaryDirectory() as tmp:
+        release = args.release or Path(tmp)
+        if args.release is None:
+            exercises.release(release, Path(tmp) / "pages", quiet=True)
+        for name, (exercise, kw) in TYPICAL.items():
+            nb = build(release, exercise, **copy.deepcopy(kw))
+            (args.out / name).mkdir(parents=True, exist_ok=True)
+            nbformat.write(nb, args.out / name / f"{exercise}.ipynb")
+            print(f"wrote {name}/{exercise}.ipynb")
+
+
+if __name__ == "__main__":
+    main()
