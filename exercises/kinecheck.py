@@ -1393,7 +1393,7 @@ question("quat_rotate", parts=(Part("", (3,)),), case=_rotate_case, reference=_r
 def _jac_case(rng, edge):
     u = random_unit(rng)
     if edge:
-        theta = 10 ** rng.uniform(-9, -5) if rng.random() < 0.7 else 0.0
+        theta = 10 ** rng.uniform(-9, -5) if rng.random() < 0.5 else 0.0
         return (f"|phi| = {theta:.1e}"), (u * theta,)
     return "random phi", (u * rng.uniform(0.2, 2.8),)
 
@@ -1849,3 +1849,40 @@ def _ekf_variants(R, P, g, y, sigma):
 
 question("ekf_update", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_ekf_case,
          reference=_ekf_update, variants=_ekf_variants, tol=1e-6)
+
+
+def _predict_case(rng, edge):
+    R, P = so3.random(rng), random_covariance(rng, 3, 0.1)
+    w = np.zeros(3) if edge else rng.normal(size=3)
+    return ("the body at rest" if edge else "random rates"), (
+        R, P, w, np.array(rng.uniform(0.05, 0.5)), random_covariance(rng, 3, 0.02))
+
+
+def _predict_jacobians(w, dt):
+    """d/d(eps, n) of Log(Exp(w dt)^-1 Exp(eps) Exp(w dt + n)) at 0: the error after the step."""
+    step = so3.exp(w * dt)
+
+    def after(x):
+        return so3.log(step.T @ so3.exp(x[:3]) @ so3.exp(w * dt + x[3:]))
+    J = jacobian(after, np.zeros(6))
+    return J[:, :3], J[:, 3:]
+
+
+def _ekf_predict(R, P, w, dt, Q):
+    E, G = _predict_jacobians(w, dt)
+    return R @ so3.exp(w * dt), E @ P @ E.T + G @ Q @ G.T
+
+
+question("ekf_predict", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_predict_case,
+         reference=_ekf_predict,
+         variants=lambda R, P, w, dt, Q: (lambda E, G, Rn: {
+             "the error is carried by Exp(omega dt) where Exp(omega dt)^T belongs": (
+                 Rn, E.T @ P @ E + G @ Q @ G.T),
+             "the increment noise must be carried by J_r(omega dt); here Q is added as it is": (
+                 Rn, E @ P @ E.T + Q),
+             "the covariance is not carried across the step: P + Q is the covariance of a "
+             "left error": (Rn, P + Q),
+             "the increment is applied on the left, Exp(omega dt) R; the rates are in the "
+             "body frame": (so3.exp(w * dt) @ R, None)})(
+                 *_predict_jacobians(w, dt), R @ so3.exp(w * dt)),
+         tol=1e-6)

@@ -181,6 +181,11 @@ def _wrong_answers(kc):
         x = np.linalg.lstsq(A, np.ravel(ps), rcond=None)[0]
         return x[:3], x[3:]
 
+    def ekf_without_reset(R, P, g, y, sigma):
+        H = hat(R.T @ g)
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + sigma ** 2 * np.eye(3))
+        return R @ so3.exp(K @ (y - R.T @ g)), (np.eye(3) - K @ H) @ P
+
     def frame_error_no_lever(F1, F2, a1, e1, a2, e2):
         R2 = F2[:3, :3]
         return R2.T @ a1 + a2, e2 + R2.T @ e1
@@ -210,6 +215,28 @@ def _wrong_answers(kc):
         ("skew", lambda a: None, "has no `return` yet"),
         ("frame_composition_error", lambda *a: np.zeros(6), "must return a tuple"),
         ("skew", lambda a: print("x" * 300_000), "printed 0.30 MB"),
+        # Exercises 14-23.
+        ("vector_in_frame", lambda T_wa, T_wb, v: T_wa[:3, :3].T @ (
+            T_wb[:3, :3] @ v + T_wb[:3, 3] - T_wa[:3, 3]),
+         "not moved by the translations"),
+        ("zyx_to_matrix", lambda a: so3.exp([a[2], 0, 0]) @ so3.exp([0, a[1], 0])
+         @ so3.exp([0, 0, a[0]]), "reverse order"),
+        ("quat_from_matrix", lambda R: np.roll(kc._quat_of(R)[0], -1), "scalar-last"),
+        ("jac_right_inv", lambda phi: so3.jac_left_inv(phi), "calls lielib.so3.jac_left_inv"),
+        ("jac_right_inv", lambda phi: np.eye(3) + 0.5 * hat(phi), "skew(phi)^2 term is missing"),
+        ("screw_motion", lambda u, c, th, d: se3.from_rt(so3.exp(u * th), (np.eye(3) - so3.exp(
+            u * th)) @ c), "slide d u along the axis is missing"),
+        ("sclerp", lambda T0, T1, t: se3.from_rt(
+            so3.slerp(T0[:3, :3], T1[:3, :3], t), (1 - t) * T0[:3, 3] + t * T1[:3, 3]),
+         "calls lielib.so3.slerp"),
+        ("lie_euler_step", lambda W, t, R, h: R + h * R @ hat(W[0] + t * W[1] + t * t * W[2]),
+         "leaves the group"),
+        ("gauss_newton_step", lambda Rs, R: R @ so3.exp(-np.mean(
+            [so3.log(Ri.T @ R) for Ri in Rs], axis=0)), "minus the mean residual"),
+        ("tre_rms", lambda A, r, s: np.sqrt(3) * s / np.sqrt(len(A)), "term of the target's"),
+        ("ekf_update", ekf_without_reset, "the reset is missing"),
+        ("ekf_predict", lambda R, P, w, dt, Q: (R @ so3.exp(w * dt), P + Q),
+         "covariance is not carried across the step"),
     ]
 
 

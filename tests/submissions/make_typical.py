@@ -25,7 +25,9 @@ TYPICAL = {
            "    R, p = T_wa[:3, :3], T_wa[:3, 3]\n"
            "    return R.T @ (T_wb[:3, :3] @ p_b + T_wb[:3, 3]) - p",
         1: "def vector_in_frame(T_wa, T_wb, v_b):\n"
-           "    return point_in_frame(T_wa, T_wb, v_b)"})),
+           "    # the direction moved like a point\n"
+           "    p_w = T_wb[:3, :3] @ v_b + T_wb[:3, 3]\n"
+           "    return T_wa[:3, :3].T @ (p_w - T_wa[:3, 3])"})),
     "euler_sequence": ("ex15_euler_angles", dict(wrong={
         0: "def zyx_to_matrix(angles):\n"
            "    yaw, pitch, roll = angles\n"
@@ -68,7 +70,10 @@ TYPICAL = {
            "    return u, c, np.degrees(theta), d"})),
     "decoupled": ("ex19_dual_quaternions", dict(wrong={
         0: "def dq_from_pose(T):\n"
-           "    qr = dualquat.from_matrix(T)[:4]\n"
+           "    R = T[:3, :3]\n"
+           "    w = 0.5 * np.sqrt(1 + np.trace(R))\n"
+           "    qr = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),\n"
+           "                   (R[1, 0] - R[0, 1]) / (4 * w)])\n"
            "    qd = 0.5 * quaternion.multiply(qr, np.concatenate([[0.0], T[:3, 3]]))\n"
            "    return np.concatenate([qr, qd])",
         1: "def sclerp(T0, T1, t):\n"
@@ -107,7 +112,7 @@ TYPICAL = {
            "    ratio = sum((r @ r - (r @ e)**2) / np.mean(np.sum(a**2, 1) - (a @ e)**2)\n"
            "                for e in Vt)\n"
            "    return np.sqrt(sigma**2 / len(A) * (1 + ratio / 3))"})),
-    "no_reset": ("ex23_ekf_update", dict(wrong={
+    "no_reset": ("ex23_ekf_update", dict(solved=(1,), wrong={
         0: "def ekf_update(R, P, g, y, sigma):\n"
            "    H = so3.hat(R.T @ g)\n"
            "    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + sigma**2 * np.eye(3))\n"
