@@ -1886,3 +1886,180 @@ question("ekf_predict", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_pred
              "body frame": (so3.exp(w * dt) @ R, None)})(
                  *_predict_jacobians(w, dt), R @ so3.exp(w * dt)),
          tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 24: covariances and planes in another frame
+
+
+def _cov_frame_case(rng, edge):
+    T = random_pose(rng, 2.0)
+    S = random_covariance(rng, 3, 0.5)
+    if edge:
+        S = np.diag([1.0, 1e-6, 1e-6])  # a needle-shaped uncertainty: its axis must turn
+    return ("a needle-shaped covariance" if edge else "random frame and covariance"), (T, S)
+
+
+def _cov_in_frame(T_ab, S_b):
+    """The covariance in A of points p_a = T_ab p_b: the sample covariance of mapped samples
+    would do; exactly, the second moment of the linear map's image, from its Jacobian."""
+    J = jacobian(lambda p: se3.act(T_ab, p), np.zeros(3))
+    return (J @ S_b @ J.T,)
+
+
+question("covariance_in_frame", parts=(Part("", (3, 3)),), case=_cov_frame_case,
+         reference=_cov_in_frame,
+         variants=lambda T, S: {
+             "this is R^T S R: the covariance turns with R_ab, S_a = R_ab S_b R_ab^T": (
+                 T[:3, :3].T @ S @ T[:3, :3],),
+             "only one side is rotated (R S): a covariance is carried by R on both sides": (
+                 T[:3, :3] @ S,),
+             "the covariance was left as it is: it must turn with the frame": (S,)},
+         tol=1e-8)
+
+
+def _plane_case(rng, edge):
+    T = random_pose(rng, 2.0)
+    if edge:
+        T[:3, 3] = 0.0
+    n = random_unit(rng)
+    return ("the frames share their origin" if edge else "random frame and plane"), (
+        T, n, np.array(rng.normal() * 2.0))
+
+
+def _plane_in_frame(T_ab, n_b, d_b):
+    """The plane {x : n . x = d} mapped by T_ab, found from three of its points."""
+    u = np.cross(n_b, X_AXIS if abs(n_b[0]) < 0.9 else Y_AXIS)
+    v = np.cross(n_b, u)
+    pts = se3.act(T_ab, np.stack([d_b * n_b, d_b * n_b + u, d_b * n_b + v]))
+    n = np.cross(pts[1] - pts[0], pts[2] - pts[0])
+    n /= np.linalg.norm(n)
+    if n @ (T_ab[:3, :3] @ n_b) < 0:  # keep the side the normal points to
+        n = -n
+    return n, np.array(n @ pts[0])
+
+
+question("plane_in_frame", parts=(Part("n_a", (3,)), Part("d_a", ())), case=_plane_case,
+         reference=_plane_in_frame,
+         variants=lambda T, n, d: (lambda na, da: {
+             "d must change with the origin: d_a = d_b + n_a . p_ab": (na, np.array(d)),
+             "the term n_a . p_ab has the wrong sign": (na, np.array(2 * d - da)),
+             "the normal was turned with R_ab^T; it turns with R_ab like any direction": (
+                 T[:3, :3].T @ n, None)})(*_plane_in_frame(T, n, d)),
+         tol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 25: axis-angle, and the angle between two rotations
+
+
+def _rodrigues_case(rng, edge):
+    u = random_unit(rng)
+    theta = (np.pi if rng.random() < 0.5 else 1e-9) if edge else rng.uniform(0.1, 3.0)
+    return (f"theta = {theta:.3g}" if edge else "random axis and angle"), (u, np.array(theta))
+
+
+question("rodrigues", parts=(Part("", (3, 3)),), case=_rodrigues_case,
+         reference=lambda u, theta: (so3.exp(u * theta),),
+         variants=lambda u, theta: {
+             "this is R^T, the turn the other way (the sine term has the wrong sign)": (
+                 so3.exp(-u * theta),),
+             "theta was converted from degrees, but it is already in radians": (
+                 so3.exp(u * np.radians(theta)),),
+             "the (1 - cos theta) skew(u)^2 term is missing": (
+                 np.eye(3) + math.sin(theta) * so3.hat(u),)},
+         forbidden=lambda: [so3.exp, so3.from_axis_angle, se3.exp, _quat().to_matrix,
+                            _quat().exp], tol=1e-10)
+
+
+def _angle_case(rng, edge):
+    R1 = so3.random(rng)
+    theta = 10 ** rng.uniform(-9, -6) if edge else rng.uniform(0.1, 3.0)
+    return (f"rotations {theta:.1e} apart" if edge else "random rotations"), (
+        R1, R1 @ rot(random_unit(rng), theta))
+
+
+question("angle_between", parts=(Part("", ()),),
+         case=_angle_case,
+         reference=lambda R1, R2: (np.array(np.linalg.norm(so3.log(R1.T @ R2))),),
+         variants=lambda R1, R2: (lambda th: {
+             "the angle is in degrees; work in radians": (np.degrees(th),),
+             "this is the chordal distance ||R1 - R2||_F, not the angle": (
+                 np.array(np.linalg.norm(R1 - R2)),),
+             "arccos((tr - 1) / 2) loses its digits for small angles: use atan2 of the sine "
+             "(from the antisymmetric part) and the cosine": (
+                 np.array(np.arccos(np.clip((np.trace(R1.T @ R2) - 1) / 2, -1, 1))),)})(
+             np.linalg.norm(so3.log(R1.T @ R2))),
+         forbidden=lambda: [so3.log, so3.minus, so3.minus_left, so3.to_axis_angle, se3.log,
+                            _quat().from_matrix, _quat().log], tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 26: composing and interpolating quaternions
+
+
+def _quat_of_axis(u, theta):
+    return np.concatenate([[math.cos(theta / 2)], math.sin(theta / 2) * u])
+
+
+def _compose_q_case(rng, edge):
+    qs = [_quat_of_axis(random_unit(rng), rng.uniform(0.1, 3.0)) for _ in range(2)]
+    if edge:
+        qs[1] = qs[0] * np.array([1.0, -1, -1, -1])  # q_bc undoes q_ab
+    return ("q_bc = q_ab^-1" if edge else "random quaternions"), tuple(qs)
+
+
+def _matrix_of(q):
+    """The matrix whose columns are the basis vectors turned by q."""
+    return np.stack([_rotate(q, e)[0] for e in np.eye(3)], axis=1)
+
+
+def _compose_q(q_ab, q_bc):
+    """The quaternion of R_ab R_bc, w >= 0, from the matrices (not a quaternion product)."""
+    return _quat_of(_matrix_of(q_ab) @ _matrix_of(q_bc))
+
+
+question("quat_compose", parts=(Part("", (4,)),), case=_compose_q_case, reference=_compose_q,
+         variants=lambda q1, q2: {
+             "the product is in the reverse order, q_bc q_ab: R_ac = R_ab R_bc": _compose_q(
+                 q2, q1),
+             "the sign is not canonical: return the quaternion with w >= 0": (
+                 -_compose_q(q1, q2)[0],)},
+         forbidden=lambda: [_quat().multiply, _quat().left_matrix, _quat().right_matrix,
+                            _quat().to_matrix, _quat().from_matrix], tol=1e-9)
+
+
+def _slerp_case(rng, edge):
+    q0 = _quat_of_axis(random_unit(rng), rng.uniform(0.1, 3.0))
+    if edge:
+        q1 = _quat_of(_matrix_of(q0) @ rot(random_unit(rng), 1e-9))[0]
+        desc = "quaternions 1e-9 apart"
+    else:
+        q1 = _quat_of_axis(random_unit(rng), rng.uniform(0.1, 3.0))
+        desc = "random quaternions"
+    if rng.random() < 0.5:
+        q1 = -q1  # the same rotation: the interpolation must take the shorter way
+    return desc, (q0, q1, np.array(rng.uniform(0.1, 0.9)))
+
+
+def _slerp_q(q0, q1, t):
+    """The quaternion, w >= 0, of R0 Exp(t Log(R0^T R1)): the geodesic of the rotations."""
+    R0, R1 = _matrix_of(q0), _matrix_of(q1)
+    return _quat_of(R0 @ so3.exp(t * so3.log(R0.T @ R1)))
+
+
+def _long_slerp(q0, q1, t):
+    omega = math.acos(np.clip(q0 @ q1, -1, 1))
+    if omega < 1e-6:
+        return None
+    q = (math.sin((1 - t) * omega) * q0 + math.sin(t * omega) * q1) / math.sin(omega)
+    return (q if q[0] >= 0 else -q,)
+
+
+question("quat_slerp", parts=(Part("", (4,)),), case=_slerp_case, reference=_slerp_q,
+         variants=lambda q0, q1, t: {
+             "q1 and -q1 are the same rotation: when q0 . q1 < 0 flip q1, or the interpolation "
+             "goes the long way round": _long_slerp(q0, q1, t),
+             "t and 1 - t are swapped: at t = 0 the result must be q0": _slerp_q(q0, q1, 1 - t)},
+         forbidden=lambda: [so3.slerp, so3.exp, so3.log, _quat().exp, _quat().log,
+                            _quat().to_matrix, _quat().from_matrix], tol=1e-8)
