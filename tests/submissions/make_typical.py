@@ -118,6 +118,34 @@ TYPICAL = {
            "    K = P @ H.T @ np.linalg.inv(H @ P @ H.T + sigma**2 * np.eye(3))\n"
            "    delta = K @ (y - R.T @ g)\n"
            "    return R @ so3.exp(delta), (np.eye(3) - K @ H) @ P"})),
+    "transpose": ("ex24_frames_of_things", dict(wrong={
+        0: "def covariance_in_frame(T_ab, S_b):\n"
+           "    R = T_ab[:3, :3]\n"
+           "    return R.T @ S_b @ R",
+        1: "def plane_in_frame(T_ab, n_b, d_b):\n"
+           "    return T_ab[:3, :3] @ n_b, d_b"})),
+    "edge_case_angle": ("ex25_axis_angle", dict(solved=(0,), wrong={
+        1: "def angle_between(R1, R2):\n"
+           "    return np.arccos(np.clip((np.trace(R1.T @ R2) - 1) / 2, -1, 1))"})),
+    "degrees_rodrigues": ("ex25_axis_angle", dict(solved=(1,), wrong={
+        0: "def rodrigues(u, theta):\n"
+           "    th = np.radians(theta)\n"
+           "    K = so3.hat(u)\n"
+           "    return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K"})),
+    "long_way": ("ex26_quaternion_slerp", dict(wrong={
+        0: "def quat_compose(q_ab, q_bc):\n"
+           "    w1, v1, w2, v2 = q_bc[0], q_bc[1:], q_ab[0], q_ab[1:]\n"
+           "    q = np.concatenate([[w1 * w2 - v1 @ v2], w1 * v2 + w2 * v1 + np.cross(v1, v2)])\n"
+           "    return q if q[0] >= 0 else -q",
+        1: "def quat_slerp(q0, q1, t):\n"
+           "    c = np.clip(q0 @ q1, -1.0, 1.0)\n"
+           "    omega = np.arccos(c)\n"
+           "    if omega < 1e-6:\n"
+           "        q = (1 - t) * q0 + t * q1\n"
+           "        q = q / np.linalg.norm(q)\n"
+           "    else:\n"
+           "        q = (np.sin((1 - t) * omega) * q0 + np.sin(t * omega) * q1) / np.sin(omega)\n"
+           "    return q if q[0] >= 0 else -q"})),
 }
 
 
