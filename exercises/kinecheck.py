@@ -2063,3 +2063,180 @@ question("quat_slerp", parts=(Part("", (4,)),), case=_slerp_case, reference=_sle
              "t and 1 - t are swapped: at t = 0 the result must be q0": _slerp_q(q0, q1, 1 - t)},
          forbidden=lambda: [so3.slerp, so3.exp, so3.log, _quat().exp, _quat().log,
                             _quat().to_matrix, _quat().from_matrix], tol=1e-8)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 27: derivatives on SO(3)
+
+
+def _rot_point_case(rng, edge):
+    R = np.eye(3) if edge else so3.random(rng)
+    return ("R = I" if edge else "random rotation and point"), (R, rng.normal(size=3))
+
+
+def _rot_point_jac(R, p, side="right"):
+    if side == "right":
+        return (jacobian(lambda d: R @ so3.exp(d) @ p, np.zeros(3)),)
+    return (jacobian(lambda d: so3.exp(d) @ R @ p, np.zeros(3)),)
+
+
+question("rotated_point_jacobian", parts=(Part("", (3, 3)),), case=_rot_point_case,
+         reference=_rot_point_jac,
+         variants=lambda R, p: {
+             "this is the Jacobian for a left perturbation, Exp(delta) R p; here it is on the "
+             "right, R Exp(delta) p": _rot_point_jac(R, p, "left"),
+             "the sign is wrong: d/d delta skew(delta) p = -skew(p)": (
+                 -_rot_point_jac(R, p)[0],)},
+         tol=1e-7)
+
+
+def _relative_case(rng, edge):
+    R1 = so3.random(rng)
+    angle = 1e-8 if edge else rng.uniform(0.2, 2.5)
+    return ("R1 and R2 almost equal" if edge else "random rotations"), (
+        R1, R1 @ rot(random_unit(rng), angle))
+
+
+def _relative_jacs(R1, R2):
+    J1 = jacobian(lambda d: so3.log((R1 @ so3.exp(d)).T @ R2), np.zeros(3))
+    J2 = jacobian(lambda d: so3.log(R1.T @ R2 @ so3.exp(d)), np.zeros(3))
+    return J1, J2
+
+
+question("relative_rotation_jacobians", parts=(Part("J1", (3, 3)), Part("J2", (3, 3))),
+         case=_relative_case, reference=_relative_jacs,
+         variants=lambda R1, R2: (lambda J1, J2, r: {
+             "J1 must carry the perturbation of R1 across R1^T R2: -J_r^-1(r) Exp(r)^T, not "
+             "-J_r^-1(r)": (-J2, J2),
+             "J_r^-1(r) is missing: these are the Jacobians of first order at r = 0": (
+                 -so3.exp(r).T, np.eye(3)),
+             "J1 and J2 are swapped": (J2, J1)})(
+                 *_relative_jacs(R1, R2), so3.log(R1.T @ R2)),
+         forbidden=lambda: [so3.jac_left_inv, so3.jac_left], tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 28: the adjoint and the exponential of SE(3)
+
+
+def _pose_case(rng, edge):
+    T = random_pose(rng, 2.0)
+    if edge:
+        T[:3, :3] = np.eye(3)
+    return ("pure translation" if edge else "random pose"), (T,)
+
+
+def _adjoint_numeric(T):
+    """d/d xi Log(T Exp(xi) T^-1) at 0: the matrix that moves a twist across T."""
+    return jacobian(lambda x: se3.log(T @ se3.exp(x) @ se3.inverse(T)), np.zeros(6))
+
+
+def _swap_halves(A):
+    P = np.roll(np.eye(6), 3, axis=0)
+    return P @ A @ P.T
+
+
+ADJ_BLOCKS = (("rho-rho", slice(0, 3), slice(0, 3)), ("rho-phi", slice(0, 3), slice(3, 6)),
+              ("phi-rho", slice(3, 6), slice(0, 3)), ("phi-phi", slice(3, 6), slice(3, 6)))
+
+question("se3_adjoint", parts=(Part("", (6, 6), blocks=ADJ_BLOCKS),), case=_pose_case,
+         reference=lambda T: (_adjoint_numeric(T),),
+         variants=lambda T: (lambda A, R, p: {
+             "this adjoint is for the order (phi, rho); the book's twists are (rho, phi)": (
+                 _swap_halves(A),),
+             "the block skew(p) R has the wrong sign": (A - 2 * np.block(
+                 [[np.zeros((3, 3)), so3.hat(p) @ R], [np.zeros((3, 6))]]),),
+             "the upper-right block is R skew(p); it is skew(p) R": (np.block(
+                 [[R, R @ so3.hat(p)], [np.zeros((3, 3)), R]]),),
+             "this is the adjoint of T^-1": (_adjoint_numeric(se3.inverse(T)),)})(
+                 _adjoint_numeric(T), T[:3, :3], T[:3, 3]),
+         forbidden=lambda: [se3.adjoint], tol=1e-7)
+
+
+def _twist_case(rng, edge):
+    phi = np.zeros(3) if edge else random_unit(rng) * rng.uniform(0.2, 2.8)
+    if edge and rng.random() < 0.5:
+        phi = random_unit(rng) * 1e-9
+    return ("|phi| <= 1e-9" if edge else "random twist"), (
+        np.concatenate([rng.normal(size=3), phi]),)
+
+
+question("se3_exp", parts=(Part("", (4, 4)),), case=_twist_case,
+         reference=lambda xi: (se3.exp(xi),),
+         variants=lambda xi: {
+             "the translation is rho itself: it is J_l(phi) rho (the V matrix)": (
+                 frame(so3.exp(xi[3:]), xi[:3]),),
+             "the twist was read as (phi, rho); the book's is (rho, phi)": (
+                 se3.exp(np.roll(xi, 3)),),
+             "the translation is J_r(phi) rho; it is J_l(phi) rho": (
+                 frame(so3.exp(xi[3:]), so3.jac_right(xi[3:]) @ xi[:3]),)},
+         forbidden=lambda: [se3.exp, se3.plus, se3.plus_left, se3.q_matrix, se3.jac_left,
+                            se3.jac_right, _dualquat().exp], tol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 29: one Gauss-Newton step of a small pose graph
+
+
+def _posegraph():
+    from lielib import posegraph
+    return posegraph
+
+
+def _graph_case(rng, edge):
+    X1, X2 = random_pose(rng, 1.0), random_pose(rng, 1.0)
+    noise = 0.0 if edge else 0.1
+    T01 = X1 @ se3.exp(rng.normal(size=6) * noise)
+    T12 = se3.inverse(X1) @ X2 @ se3.exp(rng.normal(size=6) * noise)
+    T02 = X2 @ se3.exp(rng.normal(size=6) * noise)
+    # The start is off the measurements, so the step has work to do.
+    X1s, X2s = X1 @ se3.exp(rng.normal(size=6) * 0.2), X2 @ se3.exp(rng.normal(size=6) * 0.2)
+    return ("consistent measurements" if edge else "noisy measurements"), (
+        T01, T12, T02, X1s, X2s)
+
+
+def _graph_residual(T01, T12, T02, X1, X2):
+    e = _posegraph().edge_error
+    I = np.eye(4)
+    return lambda d: np.concatenate([
+        e(T01, I, X1 @ se3.exp(d[:6])), e(T12, X1 @ se3.exp(d[:6]), X2 @ se3.exp(d[6:])),
+        e(T02, I, X2 @ se3.exp(d[6:]))])
+
+
+def _graph_delta(T01, T12, T02, X1, X2):
+    r = _graph_residual(T01, T12, T02, X1, X2)
+    J = jacobian(r, np.zeros(12))
+    return -np.linalg.solve(J.T @ J, J.T @ r(np.zeros(12)))
+
+
+def _graph_step(T01, T12, T02, X1, X2, side="right", sign=1.0):
+    d = sign * _graph_delta(T01, T12, T02, X1, X2)
+    if side == "right":
+        return X1 @ se3.exp(d[:6]), X2 @ se3.exp(d[6:])
+    return se3.exp(d[:6]) @ X1, se3.exp(d[6:]) @ X2
+
+
+def _graph_first_order(T01, T12, T02, X1, X2):
+    """The step with J_r^-1(e) taken as I (a wrong answer)."""
+    pg = _posegraph()
+    I = np.eye(4)
+    e = [pg.edge_error(T01, I, X1), pg.edge_error(T12, X1, X2), pg.edge_error(T02, I, X2)]
+    D = se3.inverse(X1) @ X2
+    J = np.zeros((18, 12))
+    J[0:6, 0:6] = np.eye(6)
+    J[6:12, 0:6], J[6:12, 6:12] = -se3.adjoint(se3.inverse(D)), np.eye(6)
+    J[12:18, 6:12] = np.eye(6)
+    d = -np.linalg.solve(J.T @ J, J.T @ np.concatenate(e))
+    return X1 @ se3.exp(d[:6]), X2 @ se3.exp(d[6:])
+
+
+question("pose_graph_step", parts=(Part("X1", (4, 4)), Part("X2", (4, 4))), case=_graph_case,
+         reference=_graph_step,
+         variants=lambda *a: {
+             "the update is applied on the left, Exp(d) X; the Jacobians are for X Exp(d)":
+                 _graph_step(*a, side="left"),
+             "the step has the wrong sign: solve J^T J d = -J^T e": _graph_step(*a, sign=-1.0),
+             "J_r^-1(e) of each edge is missing (taken as the identity)":
+                 _graph_first_order(*a)},
+         forbidden=lambda: [_posegraph().edge_jacobians, _posegraph().normal_equations,
+                            _posegraph().optimize, _posegraph().retract], tol=1e-6)

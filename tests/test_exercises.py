@@ -237,6 +237,14 @@ def _wrong_answers(kc):
         ("ekf_update", ekf_without_reset, "the reset is missing"),
         ("ekf_predict", lambda R, P, w, dt, Q: (R @ so3.exp(w * dt), P + Q),
          "covariance is not carried across the step"),
+        ("covariance_in_frame", lambda T, S: T[:3, :3].T @ S @ T[:3, :3], "this is R^T S R"),
+        ("plane_in_frame", lambda T, n, d: (T[:3, :3] @ n, d), "d must change with the origin"),
+        ("rodrigues", lambda u, th: np.eye(3) + np.sin(th) * hat(u), "term is missing"),
+        ("angle_between", lambda R1, R2: np.degrees(np.arccos(np.clip(
+            (np.trace(R1.T @ R2) - 1) / 2, -1, 1))), "in degrees"),
+        ("quat_compose", lambda p, q: (lambda r: r if r[0] >= 0 else -r)(np.concatenate(
+            [[q[0] * p[0] - q[1:] @ p[1:]], q[0] * p[1:] + p[0] * q[1:]
+             + np.cross(q[1:], p[1:])])), "reverse order"),
     ]
 
 
