@@ -146,6 +146,34 @@ TYPICAL = {
            "    else:\n"
            "        q = (np.sin((1 - t) * omega) * q0 + np.sin(t * omega) * q1) / np.sin(omega)\n"
            "    return q if q[0] >= 0 else -q"})),
+    "left_side": ("ex27_so3_derivatives", dict(wrong={
+        0: "def rotated_point_jacobian(R, p):\n"
+           "    return -so3.hat(R @ p)",
+        1: "def relative_rotation_jacobians(R1, R2):\n"
+           "    Jinv = so3.jac_right_inv(so3.log(R1.T @ R2))\n"
+           "    return -Jinv, Jinv"})),
+    "rho_phi_order": ("ex28_se3_adjoint_exp", dict(wrong={
+        0: "def se3_adjoint(T):\n"
+           "    R, p = T[:3, :3], T[:3, 3]\n"
+           "    return np.block([[R, np.zeros((3, 3))], [so3.hat(p) @ R, R]])",
+        1: "def se3_exp(xi):\n"
+           "    T = np.eye(4)\n"
+           "    T[:3, :3], T[:3, 3] = so3.exp(xi[3:]), xi[:3]\n"
+           "    return T"})),
+    "sign_graph": ("ex29_pose_graph_step", dict(wrong={
+        0: "def pose_graph_step(T01, T12, T02, X1, X2):\n"
+           "    def err(T, Xi, Xj):\n"
+           "        return se3.log(se3.inverse(T) @ se3.inverse(Xi) @ Xj)\n"
+           "    I = np.eye(4)\n"
+           "    e = [err(T01, I, X1), err(T12, X1, X2), err(T02, I, X2)]\n"
+           "    D = se3.inverse(X1) @ X2\n"
+           "    J = np.zeros((18, 12))\n"
+           "    J[0:6, 0:6] = se3.jac_right_inv(e[0])\n"
+           "    J[6:12, 0:6] = -se3.jac_right_inv(e[1]) @ se3.adjoint(se3.inverse(D))\n"
+           "    J[6:12, 6:12] = se3.jac_right_inv(e[1])\n"
+           "    J[12:18, 6:12] = se3.jac_right_inv(e[2])\n"
+           "    d = np.linalg.solve(J.T @ J, J.T @ np.concatenate(e))\n"
+           "    return X1 @ se3.exp(d[:6]), X2 @ se3.exp(d[6:])"})),
 }
 
 
