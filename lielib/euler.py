@@ -144,3 +144,44 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
             GimbalLockWarning, stacklevel=2,
         )
     return angles
+
+
+# ---------------------------------------------------------------------------------------------
+# Angle rates (appended for Part I; plain numpy)
+
+_FRAMES = ("body", "space")
+
+
+def rate_jacobian(angles, seq, frame="body"):
+    """Euler-rate Jacobian ``E(angles)``: the angular velocity is ``omega = E d(angles)/dt``.
+
+    With the factors of :func:`to_matrix` in multiplication order, ``R = P1 P2 P3``
+    (``P_k`` the rotation about axis ``a_k`` by its angle ``s_k``), differentiating gives
+
+    * ``frame="space"``: ``omega_N = vee(dR/dt R^T) = a_1 ds_1 + P1 a_2 ds_2 + P1 P2 a_3 ds_3``;
+    * ``frame="body"``: ``omega_B = vee(R^T dR/dt) = (P2 P3)^T a_1 ds_1 + P3^T a_2 ds_2
+      + a_3 ds_3`` (= ``R^T omega_N``, Gallo 2022 eqs. (229)-(231));
+
+    then the columns are put in the order of ``angles`` (extrinsic ``'abc'`` multiplies
+    ``R_c R_b R_a``, so its first angle belongs to the last factor). ``|det E|`` is
+    ``|cos(middle angle)|`` for the six Tait-Bryan sequences and ``|sin(middle angle)|`` for the six
+    proper Euler ones: at gimbal lock E loses rank and no angle rates give some angular
+    velocities. (..., 3) -> (..., 3, 3), radians.
+    """
+    axes, intrinsic = _parse(seq)
+    if frame not in _FRAMES:
+        raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
+    t = _check.array(angles, "angles", (3,))
+    order = (0, 1, 2) if intrinsic else (2, 1, 0)      # the angle of the k-th factor
+    P = [elementary_matrix(axes[i], t[..., i]) for i in order]
+    a = [np.eye(3)[axes[i]] for i in order]
+    if frame == "space":
+        P1 = P[0]
+        cols = [np.broadcast_to(a[0], t.shape), P1 @ a[1], (P1 @ P[1]) @ a[2]]
+    else:
+        P23 = P[1] @ P[2]
+        cols = [a[0] @ P23, a[1] @ P[2], np.broadcast_to(a[2], t.shape)]  # a^T P = (P^T a)^T
+    by_angle = [None] * 3
+    for k, i in enumerate(order):
+        by_angle[i] = cols[k]
+    return np.stack(by_angle, axis=-1)

@@ -247,3 +247,58 @@ def to_scalar_last(q):
 def from_axis_angle(axis, angle):
     """Unit quaternion ``(cos(angle/2), sin(angle/2) axis)`` of a rotation about a unit axis."""
     return exp(0.5 * _check.array(angle, "angle", ())[..., None] * _check.unit(axis, "axis", 3))
+
+
+# ---------------------------------------------------------------------------------------------
+# Kinematics and interpolation (appended for Part I; plain numpy)
+
+_FRAMES = ("body", "space")
+
+
+def derivative(q, omega, frame="body"):
+    """Time derivative of the unit quaternion ``q`` turning at the angular velocity ``omega``.
+
+    ``frame="body"``: ``dq/dt = 1/2 q (0, omega_B)``; ``frame="space"``:
+    ``dq/dt = 1/2 (0, omega_N) q`` (Gallo 2022, eq. (269)). (..., 4), (..., 3) -> (..., 4).
+    """
+    if frame not in _FRAMES:
+        raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
+    q = _unit(q)
+    w = _check.array(omega, "omega", (3,))
+    pure = np.concatenate([np.zeros(w.shape[:-1] + (1,)), w], axis=-1)
+    return 0.5 * (multiply(q, pure) if frame == "body" else multiply(pure, q))
+
+
+def angular_velocity(q, qdot, frame="body"):
+    """The angular velocity of ``q`` moving at ``qdot``: ``omega_B = 2 q* qdot`` (body) or
+    ``omega_N = 2 qdot q*`` (space), vector parts (Gallo 2022, eqs. (267)-(268)).
+
+    ``qdot`` must be tangent to the unit sphere at ``q`` (``q . qdot = 0``), or the scalar
+    part, which is dropped, would not be 0. (..., 4), (..., 4) -> (..., 3).
+    """
+    if frame not in _FRAMES:
+        raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
+    q = _unit(q)
+    qdot = _check.array(qdot, "qdot", (4,))
+    radial = np.abs(np.sum(q * qdot, axis=-1))
+    if np.any(radial > 1e-6 * np.maximum(1.0, np.linalg.norm(qdot, axis=-1))):
+        raise ValueError(f"qdot is not tangent to the unit sphere at q: q . qdot = "
+                         f"{np.max(radial):.3g} (shape {qdot.shape})")
+    prod = multiply(conjugate(q), qdot) if frame == "body" else multiply(qdot, conjugate(q))
+    return 2.0 * prod[..., 1:]
+
+
+def slerp(q0, q1, t, shortest=True):
+    """Spherical linear interpolation ``q(t) = q0 (q0* q1)^t = q0 exp(t log(q0* q1))``.
+
+    Gallo (2022) eqs. (277)-(278). ``q1`` and ``-q1`` are the same rotation; with ``shortest``
+    (the default) ``-q1`` is used when ``q0 . q1 < 0``, so that the path turns by the smaller
+    angle (at most pi); with ``shortest=False`` the given sign is kept and the path may turn the
+    long way round (up to 2 pi). ``t`` broadcasts against the batch shape. -> (..., 4).
+    """
+    q0, q1 = _unit(q0, "q0"), _unit(q1, "q1")
+    t = _check.array(t, "t", ())
+    if shortest:
+        q1 = np.where((np.sum(q0 * q1, axis=-1) < 0.0)[..., None], -q1, q1)
+    v = log(multiply(conjugate(q0), q1))
+    return multiply(q0, exp(t[..., None] * v))

@@ -568,3 +568,28 @@ def from_cayley(c):
     cc = np.sum(c * c, axis=-1)[..., None, None]
     outer = c[..., :, None] * c[..., None, :]
     return ((1.0 - cc) * _I3 + 2.0 * outer + 2.0 * hat(c)) / (1.0 + cc)
+
+
+# ---------------------------------------------------------------------------------------------
+# Composition in Cayley (Gibbs / Rodrigues) parameters (appended for Part I; plain numpy)
+
+
+def compose_cayley(c1, c2):
+    """Cayley vector of ``from_cayley(c1) @ from_cayley(c2)``:
+    ``c = (c1 + c2 + c1 x c2) / (1 - c1 . c2)``.
+
+    With ``c = tan(theta/2) n`` this is the quaternion product divided by its scalar part
+    (Rodrigues' composition of rotations). The product is a half turn, and ``c`` infinite,
+    when ``c1 . c2 = 1``: raises ``ValueError`` there. (..., 3), (..., 3) -> (..., 3).
+    """
+    c1 = _check.array(c1, "c1", (3,))
+    c2 = _check.array(c2, "c2", (3,))
+    den = 1.0 - np.sum(c1 * c2, axis=-1)
+    scale = (1.0 + np.sum(c1 * c1, axis=-1)) * (1.0 + np.sum(c2 * c2, axis=-1))
+    # 1 - c1.c2 is the scalar part of the (unnormalized) product (1, c1)(1, c2); relative to
+    # its norm sqrt(scale) it is cos(theta/2) of the product.
+    if np.any(np.abs(den) <= CAYLEY_PI_TOL * np.sqrt(scale)):
+        raise ValueError(
+            f"c1 . c2 = 1 (within {CAYLEY_PI_TOL:g}): the product is a half turn, whose Cayley "
+            f"vector is infinite (shapes {c1.shape}, {c2.shape})")
+    return (c1 + c2 + np.cross(c1, c2)) / den[..., None]
