@@ -10,6 +10,7 @@ parts:
     chapters:
       - file: book/part1/index
         sections:
+          - file: book/part1/points-vectors-frames
           - file: book/part1/rotations-about-an-axis
   - caption: II Lie groups
     chapters:
