@@ -12,6 +12,7 @@ parts:
         sections:
           - file: book/part1/points-vectors-frames
           - file: book/part1/rotations-about-an-axis
+          - file: book/part1/rotations
   - caption: II Lie groups
     chapters:
       - file: book/part2/index
