@@ -13,6 +13,7 @@ parts:
           - file: book/part1/points-vectors-frames
           - file: book/part1/rotations-about-an-axis
           - file: book/part1/rotations
+          - file: book/part1/quaternions
   - caption: II Lie groups
     chapters:
       - file: book/part2/index
