@@ -149,6 +149,7 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
 # ---------------------------------------------------------------------------------------------
 # Angle rates (appended for Part I; plain numpy)
 
+__all__ += ["rate_jacobian"]
 _FRAMES = ("body", "space")
 
 

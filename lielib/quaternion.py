@@ -252,6 +252,7 @@ def from_axis_angle(axis, angle):
 # ---------------------------------------------------------------------------------------------
 # Kinematics and interpolation (appended for Part I; plain numpy)
 
+__all__ += ["derivative", "angular_velocity", "slerp"]
 _FRAMES = ("body", "space")
 
 

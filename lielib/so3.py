@@ -574,6 +574,9 @@ def from_cayley(c):
 # Composition in Cayley (Gibbs / Rodrigues) parameters (appended for Part I; plain numpy)
 
 
+__all__ += ["compose_cayley"]
+
+
 def compose_cayley(c1, c2):
     """Cayley vector of ``from_cayley(c1) @ from_cayley(c2)``:
     ``c = (c1 + c2 + c1 x c2) / (1 - c1 . c2)``.
