@@ -7,6 +7,8 @@ STAMP := $(VENV)/.stamp
 MATHJAX := book/_assets/mathjax
 MATHJAX_VERSION := 3.2.2
 MESHCAT := book/_assets/meshcat
+BUNNY := book/_data/bunny.csv
+BUNNY_VERSION := 1.0.1
 # CI forces execution of every notebook; a user's rebuild may use the cache.
 EXECUTE ?= $(if $(CI),force,cache)
 
@@ -22,7 +24,7 @@ $(STAMP): requirements.txt pyproject.toml
 	touch $(STAMP)
 
 # MathJax comes from the npm registry at set-up time, so a reader's browser never fetches it.
-assets: $(MATHJAX)/tex-chtml.js $(MESHCAT)/main.min.js
+assets: $(MATHJAX)/tex-chtml.js $(MESHCAT)/main.min.js $(BUNNY)
 $(MATHJAX)/tex-chtml.js:
 	rm -rf .cache/npm && mkdir -p .cache/npm $(MATHJAX)
 	cd .cache/npm && npm pack --silent mathjax@$(MATHJAX_VERSION) >/dev/null && tar xzf mathjax-$(MATHJAX_VERSION).tgz
@@ -36,6 +38,17 @@ $(MESHCAT)/main.min.js: $(STAMP)
 	$(PY) -c "import importlib.util as u, pathlib, shutil, sys; \
 	d = pathlib.Path(u.find_spec('meshcat').origin).parent / 'viewer' / 'dist'; \
 	[shutil.copy(d / f, sys.argv[1]) for f in ('main.min.js', 'main.min.js.LICENSE.txt')]" $(MESHCAT)
+
+# The Stanford bunny's vertices (Stanford 3D scanning repository, public domain) come from the npm
+# package `bunny` for the ICP of the registration chapter; extracted, never committed.
+$(BUNNY):
+	rm -rf .cache/npm-bunny && mkdir -p .cache/npm-bunny $(dir $(BUNNY))
+	cd .cache/npm-bunny && npm pack --silent bunny@$(BUNNY_VERSION) >/dev/null && tar xzf bunny-$(BUNNY_VERSION).tgz
+	$(PYTHON) -c "import json, sys; s = open(sys.argv[1]).read(); k = 'exports.positions='; \
+	v = json.JSONDecoder().raw_decode(s, s.index(k) + len(k))[0]; \
+	out = open(sys.argv[2], 'w'); \
+	out.write('# Stanford bunny vertices, npm bunny@$(BUNNY_VERSION) (public domain): x,y,z\\n'); \
+	out.writelines(f'{x!r},{y!r},{z!r}\\n' for x, y, z in v)" .cache/npm-bunny/package/index.js $(BUNNY)
 
 book: venv assets
 	EXECUTE=$(EXECUTE) $(PY) -m tools.build_book

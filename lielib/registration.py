@@ -121,10 +121,17 @@ def register(A, B, weights=None):
     """
     A, B = _pair_of_sets(A, B)
     w = _weights(weights, A.shape[-2])
+    return _register(A, B, w, check=True)
+
+
+def _register(A, B, w, check):
+    """:func:`register` on validated sets with normalized weights ``w``; ``check`` tests
+    collinearity (ICP tests its sets once, not at every iteration)."""
     a, b = _centroid(A, w), _centroid(B, w)
     X, Y = A - a[..., None, :], B - b[..., None, :]
-    _not_collinear(X, w, "A")
-    _not_collinear(Y, w, "B")
+    if check:
+        _not_collinear(X, w, "A")
+        _not_collinear(Y, w, "B")
     H = np.einsum("...n,...ni,...nj->...ij", w, X, Y)
     U, _, Vt = np.linalg.svd(H)
     V = np.swapaxes(Vt, -1, -2)
@@ -132,8 +139,10 @@ def register(A, B, weights=None):
     D = np.broadcast_to(np.eye(3), d.shape + (3, 3)).copy()
     D[..., 2, 2] = np.sign(d)
     R = V @ D @ np.swapaxes(U, -1, -2)
-    t = b - np.einsum("...ij,...j->...i", R, a)
-    return se3.from_rt(R, t)
+    T = np.broadcast_to(np.eye(4), R.shape[:-2] + (4, 4)).copy()
+    T[..., :3, :3] = R
+    T[..., :3, 3] = b - np.einsum("...ij,...j->...i", R, a)
+    return T
 
 
 def _apply(T, P):
@@ -352,15 +361,17 @@ def icp(source, target, T0=None, max_iter=50, tol=1e-6, trim=1.0, tree=None):
     if not 0.0 < trim <= 1.0:
         raise ValueError(f"trim must lie in (0, 1], got {trim!r}")
     keep = max(3, int(round(trim * len(source))))
+    _not_collinear(source - source.mean(axis=0), np.full(len(source), 1 / len(source)), "source")
     T = np.eye(4) if T0 is None else _check.pose(T0, "T0").copy()
     tree = cKDTree(target) if tree is None else tree
+    w = np.full(keep, 1.0 / keep)
     history, converged = [], False
     for _ in range(int(max_iter)):
         moved = _apply(T, source)
         dist, idx = tree.query(moved)
         order = np.argsort(dist, kind="stable")[:keep]
         history.append(float(np.sqrt(np.mean(dist[order] ** 2))))
-        T = register(source[order], target[idx[order]])
+        T = _register(source[order], target[idx[order]], w, check=False)
         if len(history) > 1 and abs(history[-2] - history[-1]) <= tol * max(history[0], 1e-300):
             converged = True
             break
