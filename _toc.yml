@@ -22,6 +22,7 @@ parts:
           - file: book/part3/kinematic-chains
           - file: book/part3/gaussian-lie-groups
           - file: book/part3/confidence-regions
+          - file: book/part3/registration
       - file: book/exercises/index
         sections:
           - glob: book/exercises/ex*
