@@ -191,7 +191,7 @@ def tre_expected(fiducials, targets, fle_rms):
     targets = _check.array(targets, "targets", (3,))
     if targets.ndim < 2:
         raise ValueError(f"targets must have shape (..., m, 3), got shape {targets.shape}")
-    fle = _fle(fle_rms)
+    fle = _nonnegative(fle_rms, "fle_rms")
     N = np.shape(fiducials)[-2]
     r = targets - c[..., None, :]
     proj = r @ V
@@ -200,11 +200,11 @@ def tre_expected(fiducials, targets, fle_rms):
     return np.sqrt(fle**2 / N * (1.0 + ratio / 3.0))
 
 
-def _fle(fle_rms):
-    fle = np.asarray(fle_rms, dtype=np.float64)
-    if fle.ndim or not np.isfinite(fle) or fle < 0:
-        raise ValueError(f"fle_rms must be a finite non-negative number, got {fle_rms!r}")
-    return float(fle)
+def _nonnegative(x, name):
+    a = np.asarray(x, dtype=np.float64)
+    if a.ndim or not np.isfinite(a) or a < 0:
+        raise ValueError(f"{name} must be a finite non-negative number, got {x!r}")
+    return float(a)
 
 
 def registration_covariance(fiducials, fle_rms):
@@ -221,7 +221,7 @@ def registration_covariance(fiducials, fle_rms):
     its image at a target, ``[I, -sk(r)] S [I, -sk(r)]^T``, is :func:`tre_expected` squared.
     """
     F = _point_set(fiducials, "fiducials")
-    s2 = _fle(fle_rms) ** 2 / 3.0
+    s2 = _nonnegative(fle_rms, "fle_rms") ** 2 / 3.0
     N = F.shape[-2]
     a = F.mean(axis=-2)
     X = F - a[..., None, :]
@@ -322,7 +322,7 @@ def pivot_covariance(poses, sigma=None):
         r = np.einsum("...ij,...j->...i", M, x) - c
         s2 = np.sum(r * r, axis=-1) / (3 * n - 6)
     else:
-        s2 = np.asarray(_fle(sigma)) ** 2
+        s2 = np.asarray(_nonnegative(sigma, "sigma")) ** 2
     inv = np.einsum("...ki,...k,...kj->...ij", Vt, 1.0 / s**2, Vt)
     return np.asarray(s2)[..., None, None] * inv
 

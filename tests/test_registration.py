@@ -362,6 +362,9 @@ def test_pivot_bad_input():
     T[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN or inf"):
         rg.pivot_calibration(T)
+    good, _, _ = pivot_poses(np.random.default_rng(0), 6, 0.5)
+    with pytest.raises(ValueError, match="sigma"):
+        rg.pivot_covariance(good, sigma=-1.0)
 
 
 # ---------------------------------------------------------------------------------------------
