@@ -20,6 +20,10 @@ ALPHA = 1e-6
 # Exact-data recoveries: a few hundred float64 operations on coordinates of order 1-10, so
 # errors of a few hundred ulps of the largest coordinate.
 EXACT = 1e-11
+# Two independent algorithms (SVD here, quaternion eigenvector or scipy's Kabsch there) on
+# well-conditioned sets of unit-scale coordinates: they agree to ~1e-14; 1e-10 leaves room
+# for the conditioning of the gap between singular values.
+AGREE = 1e-10
 
 
 def z_bound(m):
@@ -71,8 +75,8 @@ def test_register_matches_scipy_align_vectors_with_weights():
         T = rg.register(A, B, weights=w)
         a, b = w @ A / w.sum(), w @ B / w.sum()
         R_ref, _ = Rotation.align_vectors(B - b, A - a, weights=w)
-        np.testing.assert_allclose(T[:3, :3], R_ref.as_matrix(), atol=1e-10)
-        np.testing.assert_allclose(T[:3, 3], b - R_ref.as_matrix() @ a, atol=1e-10)
+        np.testing.assert_allclose(T[:3, :3], R_ref.as_matrix(), atol=AGREE)
+        np.testing.assert_allclose(T[:3, 3], b - R_ref.as_matrix() @ a, atol=AGREE)
 
 
 def cost(T, A, B, w=None):
@@ -91,7 +95,7 @@ def test_register_is_the_minimum_over_a_dense_set_of_rotations():
     Rs = so3.random(rng, 200000)
     costs = np.sum((np.einsum("kij,nj->kni", Rs, X) - Y) ** 2, axis=(1, 2))
     best = cost(T, A, B)
-    assert best <= costs.min() + 1e-12 * best
+    assert best <= costs.min() + 1e-12 * best          # rounding of a sum of squares
     # the dense sample comes close to it (so it does probe the neighbourhood of the optimum)
     assert costs.min() - best < 0.05 * best
 
@@ -104,10 +108,11 @@ def test_proper_rotation_when_svd_gives_a_reflection():
     naive = arun_without_fix(A, B)
     assert np.linalg.det(naive[:3, :3]) < 0           # the reflection the fix must remove
     T = rg.register(A, B)
-    assert so3.is_rotation(T[:3, :3], 1e-12)
+    assert so3.is_rotation(T[:3, :3], 1e-12)           # SVD factors: orthogonal to ~1e-15
     # and it is the best rotation: scipy's align_vectors (quaternion method) agrees
     R_ref, _ = Rotation.align_vectors(B - B.mean(0), A - A.mean(0))
-    np.testing.assert_allclose(T[:3, :3], R_ref.as_matrix(), atol=1e-9)
+    # nearly planar data: the smallest singular value is small, the conditioning worse
+    np.testing.assert_allclose(T[:3, :3], R_ref.as_matrix(), atol=10 * AGREE)
     # the test catches the missing fix: a proper-rotation check fails on the naive answer
     assert not so3.is_rotation(naive[:3, :3], 1e-6)
 
@@ -164,6 +169,7 @@ def test_fre_is_the_rms_residual():
     A, B = rng.normal(size=(6, 3)), rng.normal(size=(6, 3))
     T = se3.random(rng)
     r = apply(T, A) - B
+    # the same formula, summed in another order: a few ulps
     assert rg.fre(A, B, T) == pytest.approx(np.sqrt(np.mean(np.sum(r**2, axis=1))), rel=1e-14)
     assert rg.fre(A, apply(T, A), T) < EXACT
 
@@ -227,6 +233,7 @@ def test_registration_covariance_trace_is_tre_squared():
         S = rg.registration_covariance(F, 0.2)
         for r, tre in zip(targets, rg.tre_expected(F, targets, 0.2)):
             J = np.hstack([np.eye(3), -so3.hat(r)])
+            # principal axes (eigh) against L^-1 (inv): two float64 routes to one number
             assert np.trace(J @ S @ J.T) == pytest.approx(tre**2, rel=1e-10)
 
 
@@ -387,10 +394,12 @@ def test_icp_converges_from_a_small_offset_and_not_from_a_large_one():
     source = apply(se3.inverse(T_small), src_true)
     res = rg.icp(source, target, max_iter=100, tol=1e-10)
     assert res.converged
-    # the source points are target points: ICP lands on the exact pose
+    # the source points are target points: ICP lands on the exact pose; it stops when the RMS
+    # changes by less than 1e-10 of its start (~0.1), so the pose is right to ~1e-8
     np.testing.assert_allclose(res.T, T_small, atol=1e-8)
     assert res.rms < 1e-8
-    assert np.all(np.diff(res.history) <= 1e-12)              # ICP never increases the RMS
+    # ICP never increases the RMS (up to rounding of an RMS of order 0.1)
+    assert np.all(np.diff(res.history) <= 1e-12)
     T_big = se3.exp(np.r_[0.0, 0.0, 0.0, np.radians(150) * np.array([0.0, 0.6, 0.8])])
     bad = rg.icp(apply(se3.inverse(T_big), src_true), target, max_iter=100)
     assert np.linalg.norm(so3.log(bad.T[:3, :3].T @ T_big[:3, :3])) > np.radians(10)
@@ -404,3 +413,21 @@ def test_icp_bad_input():
         rg.icp(P[None], P)
     with pytest.raises(ValueError, match="source is collinear"):
         rg.icp(np.outer(np.arange(5.0), [1, 1, 0]), P)
+
+
+def test_cross_covariance_is_the_matrix_register_decomposes():
+    rng = np.random.default_rng(17)
+    A = rng.normal(size=(7, 3))
+    B = apply(se3.random(rng), A) + 0.2 * rng.normal(size=(7, 3))
+    w = rng.uniform(0.5, 2.0, 7)
+    H = rg.cross_covariance(A, B, weights=w)
+    a, b = w @ A / w.sum(), w @ B / w.sum()
+    # the same sums in another order: a few ulps of entries of order 1
+    np.testing.assert_allclose(H, (w[:, None] * (A - a)).T @ (B - b) / w.sum(), atol=1e-14)
+    U, _, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(Vt.T @ U.T))
+    R = Vt.T @ np.diag([1.0, 1.0, d]) @ U.T
+    np.testing.assert_allclose(rg.register(A, B, weights=w)[:3, :3], R, atol=EXACT)
+    # weights act only through their ratios
+    np.testing.assert_allclose(rg.register(A, B, weights=10 * w), rg.register(A, B, weights=w),
+                               atol=EXACT)
