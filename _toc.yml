@@ -25,12 +25,16 @@ parts:
           - file: book/part3/kinematic-chains
           - file: book/part3/gaussian-lie-groups
           - file: book/part3/confidence-regions
+          - file: book/part3/registration
       - file: book/exercises/index
         sections:
           - glob: book/exercises/ex*
   - caption: IV Calculus on Lie groups
     chapters:
       - file: book/part4/index
+        sections:
+          - file: book/part4/integration
+          - file: book/part4/gauss-newton
   - caption: Appendices
     chapters:
       - file: book/appendices/index
