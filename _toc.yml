@@ -28,6 +28,8 @@ parts:
   - caption: IV Calculus on Lie groups
     chapters:
       - file: book/part4/index
+        sections:
+          - file: book/part4/kalman-filtering
   - caption: Appendices
     chapters:
       - file: book/appendices/index
