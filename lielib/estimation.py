@@ -12,7 +12,8 @@ Conventions (the book's conventions page states them all):
 
 The filter, derived in the chapter "Kalman filtering on Lie groups":
 
-* :func:`predict`: ``X' = X Exp(tau)``, ``P' = Ad_Exp(tau)^-1 P Ad_Exp(tau)^-T + J_r(tau) Q J_r(tau)^T``
+* :func:`predict`: ``X' = X Exp(tau)``,
+  ``P' = Ad_Exp(tau)^-1 P Ad_Exp(tau)^-T + J_r(tau) Q J_r(tau)^T``
   (the two Jacobians of ``X (+) tau``, Gallo (2022) Table 1, rows 13 and 15);
 * :func:`update`: the Kalman gain :func:`gain`, the correction ``dx = K (z - h)`` applied on the
   right, ``X+ = X Exp(dx)``, the Joseph form :func:`joseph` (Gallo eq. 114) and the
@@ -31,12 +32,12 @@ Navigation*, section 5.4 (NEES, NIS and their chi-square tests).
 import numpy as np
 from scipy import stats
 
-from . import _check
+from . import _check, so3
 from .uncertainty import _batch, _congruence, _group, _minus, _t, jac_plus
 
 __all__ = [
     "predict", "update", "innovation_covariance", "gain", "joseph", "reset_jacobian", "reset",
-    "nees", "nis", "average_band",
+    "nees", "nis", "average_band", "vector_measurement", "position_measurement",
 ]
 
 
@@ -186,3 +187,36 @@ def average_band(dof, runs, level=0.95):
     k = runs * dof
     lo, hi = stats.chi2.ppf([(1 - level) / 2, (1 + level) / 2], k)
     return float(lo / runs), float(hi / runs)
+
+
+# ---------------------------------------------------------------------------------------------
+# Measurement models
+
+
+def vector_measurement(X, u):
+    """Prediction and Jacobian of a body-frame reading of the world vector ``u``.
+
+    ``h(R) = R^T u`` (an accelerometer at rest reads the upward gravity direction, a
+    magnetometer the Earth's field) and ``H = hat(R^T u)``, since
+    ``(R Exp(d))^T u = Exp(-d) R^T u = R^T u + hat(R^T u) d + O(d^2)``. ``X`` a rotation
+    (..., 3, 3) or a pose (..., 4, 4) (its rotation block; ``H`` then has zero translation
+    columns), ``u`` (..., 3). Returns ``(h, H)``, shapes (..., 3) and (..., 3, d).
+    """
+    G = _group(X, "X")
+    X = G.check(X, "X")
+    u = _check.array(u, "u", (3,))
+    R = X[..., :3, :3]
+    h = np.einsum("...ji,...j->...i", R, u)
+    W = so3.hat(h)
+    if G.dim == 3:
+        return h, W
+    return h, np.concatenate([np.zeros(W.shape), W], axis=-1)
+
+
+def position_measurement(T):
+    """Prediction and Jacobian of a position fix of the pose ``T = (R, t)``: ``h = t`` and
+    ``H = [R, 0]`` in ``(rho, phi)`` order, since the translation of ``T Exp(d)`` is
+    ``t + R rho + O(d^2)``. ``T`` (..., 4, 4); returns (..., 3) and (..., 3, 6)."""
+    T = _check.pose(T, "T")
+    R = T[..., :3, :3]
+    return np.array(T[..., :3, 3]), np.concatenate([R, np.zeros(R.shape)], axis=-1)

@@ -228,8 +228,66 @@ def test_reset_jacobian_is_the_derivative_of_plus():
                   (se3.exp(rng.normal(size=6)), rng.normal(size=6))):
         log, exp = (so3.log, so3.exp) if X.shape == (3, 3) else (se3.log, se3.exp)
         inv = np.linalg.inv(exp(dx))
-        check.jacobian(F_UPD, lambda x, e: log(inv @ exp(x + e)), lambda x: est.reset_jacobian(X, x),
-                       [dx])
+        check.jacobian(F_UPD, lambda x, e: log(inv @ exp(x + e)),
+                       lambda x: est.reset_jacobian(X, x), [dx])
+
+
+# ---------------------------------------------------------------------------------------------
+# measurement models
+
+
+U = np.array([0.3, -0.5, 0.8])
+
+
+def vector_reading(X, e):
+    exp = so3.exp if X.shape == (3, 3) else se3.exp
+    return (X @ exp(e))[:3, :3].T @ U
+
+
+MEASUREMENTS = {
+    "vector, SO(3)": (vector_reading, lambda X: est.vector_measurement(X, U)[1],
+                      list(so3.random(np.random.default_rng(51), 3))),
+    "vector, SE(3)": (vector_reading, lambda X: est.vector_measurement(X, U)[1],
+                      list(se3.random(np.random.default_rng(52), 3))),
+    "position": (lambda T, e: (T @ se3.exp(e))[:3, 3], lambda T: est.position_measurement(T)[1],
+                 list(se3.random(np.random.default_rng(53), 3))),
+}
+
+
+@pytest.mark.parametrize("name", MEASUREMENTS)
+def test_measurement_jacobians_match_finite_differences(name):
+    func, J, points = MEASUREMENTS[name]
+    check.jacobian(F_UPD, func, J, points)
+    h = est.vector_measurement(points[0], U)[0] if "vector" in name else \
+        est.position_measurement(points[0])[0]
+    np.testing.assert_allclose(h, func(points[0], np.zeros(J(points[0]).shape[-1])),
+                               rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("name, wrong", [
+    ("vector, SO(3)", lambda X: -est.vector_measurement(X, U)[1]),             # sign
+    ("vector, SO(3)", lambda X: so3.hat(U)),                                    # world frame
+    ("position", lambda T: np.hstack([np.eye(3), np.zeros((3, 3))])),          # R dropped
+    ("position", lambda T: np.hstack([np.zeros((3, 3)), T[:3, :3]])),          # (phi, rho) order
+])
+def test_measurement_jacobian_check_fails_for_wrong_variants(name, wrong):
+    func, _, points = MEASUREMENTS[name]
+    with pytest.raises(CheckFailed):
+        check.jacobian(F_UPD, func, wrong, points)
+
+
+def test_update_batches_like_a_loop():
+    rng = np.random.default_rng(54)
+    X = so3.exp(rng.normal(size=(4, 3)))
+    P = anisotropic(np.array([1.0, 2.0, 3.0]), 0.1, 55)
+    h, H = est.vector_measurement(X, U)
+    z = h + 0.05 * rng.normal(size=(4, 3))
+    Rm = 0.05**2 * np.eye(3)
+    Xb, Pb = est.update(X, P, z, h, H, Rm)
+    for i in range(4):
+        Xi, Pi = est.update(X[i], P, z[i], h[i], H[i], Rm)
+        np.testing.assert_allclose(Xb[i], Xi, rtol=0, atol=1e-14)   # same products, any order
+        np.testing.assert_allclose(Pb[i], Pi, rtol=0, atol=1e-15)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -305,3 +363,7 @@ def test_consistency_statistics_reject_bad_input():
         est.average_band(3, 0)
     with pytest.raises(ValueError, match="level"):
         est.average_band(3, 10, level=1.5)
+    with pytest.raises(ValueError, match=r"u must have shape \(\.\.\., 3\)"):
+        est.vector_measurement(R0, np.ones(2))
+    with pytest.raises(ValueError, match="T must have shape"):
+        est.position_measurement(R0)
