@@ -29,6 +29,8 @@ parts:
     chapters:
       - file: book/part4/index
         sections:
+          - file: book/part4/integration
+          - file: book/part4/gauss-newton
           - file: book/part4/kalman-filtering
   - caption: Appendices
     chapters:
