@@ -35,6 +35,7 @@ parts:
         sections:
           - file: book/part4/integration
           - file: book/part4/gauss-newton
+          - file: book/part4/kalman-filtering
   - caption: Appendices
     chapters:
       - file: book/appendices/index
