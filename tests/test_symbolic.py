@@ -11,8 +11,11 @@ from fractions import Fraction
 import numpy as np
 import pytest
 import sympy as sp
+from scipy import stats
+from scipy.linalg import block_diag
 
 from lielib import dualquat, quaternion, se3, so3
+from lielib import uncertainty as u
 from lielib.symbolic import cases, check, dual as D, dualquat as SDQ, quaternion as SQ
 from lielib.symbolic import se3 as SE, so3 as S, scalar, vector, zero
 from lielib.symbolic.check import CheckFailed
@@ -379,19 +382,131 @@ def test_covariance_standard_error_matches_repeated_experiments():
 
 
 def test_covariance_sample_size_follows_the_resolution_and_the_level():
-    n1, z1 = check.covariance_sample_size(6, resolution=0.05)
+    n1, c1 = check.covariance_sample_size(6, resolution=0.05)
     n2, _ = check.covariance_sample_size(6, resolution=0.025)
-    assert abs((n2 - 1) / (n1 - 1) - 4) < 1e-3  # half the resolution, four times the draws
-    _, z_loose = check.covariance_sample_size(6, alpha=1e-2)
-    assert z_loose < z1
-    # the critical value is the Bonferroni quantile over the 21 entries of a 6 x 6 covariance
-    from statistics import NormalDist
-    assert z1 == pytest.approx(NormalDist().inv_cdf(1 - 1e-6 / 42))
-    # with n from the formula, a deviation of the resolution is caught, a true covariance is not
-    P = np.eye(2)
-    n, z = check.covariance_sample_size(2, resolution=0.05)
-    se = check.covariance_standard_error(P, n)
-    assert 0.05 / se[0, 1] > z + 3.0
+    # the eigenvalue interval shrinks as 1/sqrt(n): half the resolution, about four times the draws
+    assert 3.6 < (n2 - 1) / (n1 - 1) < 4.4
+    _, c_loose = check.covariance_sample_size(6, alpha=1e-2)
+    assert c_loose < c1
+    # the critical value is the chi-square quantile over the 21 free entries of a 6 x 6 covariance
+    assert c1 == pytest.approx(stats.chi2.isf(1e-6, 21))
+    # n is the first size at which the power bound reaches the asked power
+    assert check.covariance_power(6, n1, 0.05) >= 0.999 > check.covariance_power(6, n1 - 1, 0.05)
+    # a single eigenvalue at the end of its interval alone makes the statistic critical
+    lo, hi = check.eigenvalue_interval(6, n1)
+    for edge in (lo, hi):
+        lam = np.ones(6)
+        lam[0] = edge
+        assert check.covariance_statistic(lam, n1) == pytest.approx(c1, rel=1e-9)
+    with pytest.raises(ValueError, match="resolution"):
+        check.covariance_sample_size(3, resolution=1.5)
+
+
+def wishart_statistics(m, n, D, repeats, seed):
+    """The statistic of ``repeats`` sample covariances of ``n`` draws of ``N(0, D)`` against ``I``."""
+    rng = np.random.default_rng(seed)
+    z = rng.standard_normal((repeats, n, m)) * np.sqrt(D)
+    zc = z - z.mean(axis=1, keepdims=True)
+    S = np.einsum("rni,rnj->rij", zc, zc) / (n - 1)
+    return np.array([check.covariance_statistic(check.whitened_eigenvalues(s, np.eye(m)), n)
+                     for s in S])
+
+
+def test_covariance_has_no_false_alarms_at_its_level():
+    # Under a right covariance the statistic exceeds the critical value with probability alpha:
+    # over 4000 experiments the count of false alarms is Binomial(4000, alpha), and a count
+    # outside its 1e-6 two-sided interval would mean the chi-square law is wrong.
+    m, n, repeats, alpha = 3, 300, 4000, 0.05
+    T = wishart_statistics(m, n, np.ones(m), repeats, seed=11)
+    alarms = int(np.count_nonzero(T > check.covariance_critical(m, n, alpha)))
+    lo, hi = check.coverage_interval(repeats, alpha, 1e-6)
+    assert lo <= alarms <= hi, (alarms, lo, hi)
+    # the same through check.covariance itself, on an exactly linear map
+    A = np.array([[1.0, 0.3, 0.0], [0.0, 2.0, -0.5], [0.4, 0.0, 0.1]])
+    fails = 0
+    for seed in range(200):
+        try:
+            check.covariance(F, lambda x: x @ A.T, C0, A @ C0 @ A.T, seed=seed, n=300, alpha=alpha)
+        except CheckFailed:
+            fails += 1
+    lo, hi = check.coverage_interval(200, alpha, 1e-6)
+    assert lo <= fails <= hi, (fails, lo, hi)
+
+
+@pytest.mark.parametrize("factor", [1.0 + 0.1, 1.0 - 0.1])
+def test_covariance_fails_a_variance_wrong_by_its_resolution_with_the_promised_power(factor):
+    # One direction's variance off by the resolution: the power bound promises >= 0.9 rejections.
+    m, alpha, power = 3, 1e-3, 0.9
+    n, crit = check.covariance_sample_size(m, resolution=0.1, alpha=alpha, power=power)
+    T = wishart_statistics(m, n, np.array([factor, 1.0, 1.0]), 600, seed=12)
+    rejected = int(np.count_nonzero(T > crit))
+    # the lower end of a 1e-6 binomial interval at the promised power
+    assert rejected >= check.coverage_interval(600, power, 1e-6)[0], rejected
+
+
+def test_covariance_sees_a_wrong_thin_direction():
+    # 8 % too little variance along the thinnest axis of P (the largest entry error, about
+    # 8 % of the smallest variance, is a tiny fraction of sqrt(P_ii P_jj) of the large ones)
+    w, V = np.linalg.eigh(R0 @ C0 @ R0.T)
+    wrong = V @ np.diag(w * [1 / 1.08, 1.0, 1.0]) @ V.T
+    with pytest.raises(CheckFailed, match="likelihood-ratio"):
+        check.covariance(F, to_global, C0, wrong, seed=3)
+    with pytest.raises(ValueError, match="positive definite"):
+        check.covariance(F, to_global, C0, np.diag([1e-4, 1e-4, 0.0]), seed=3)
+
+
+def three_link_arm(joint_sigma):
+    """The gallery's planar arm: links 0.5, 0.4, 0.3 m, joints 20, 35, 30 deg, right joint noise."""
+    lengths = np.array([0.5, 0.4, 0.3])
+    B = se3.from_rt(np.eye(3), np.c_[lengths, np.zeros((3, 2))])
+    A = [se3.exp(np.r_[0, 0, 0, 0, 0, q]) for q in np.radians([20.0, 35.0, 30.0])]
+    links = [A[0], B[0] @ A[1], B[1] @ A[2], B[2]]
+    J = np.diag([0.005, 0.005, 0.005, 0.01, 0.01, joint_sigma]) ** 2
+    T, P = u.chain(links, [J, J, J, np.zeros((6, 6))])
+
+    def tool_error(x):
+        return se3.minus(T, u.chain_samples(links, np.c_[x, np.zeros((len(x), 6))]))
+
+    return tool_error, block_diag(J, J, J), P
+
+
+def test_covariance_fails_the_gallery_arm_at_a_quarter_radian():
+    # The first-order covariance of the arm at 0.25 rad is too small by a factor 2.3 along one
+    # direction (the entry-wise check of the past passed it); at 0.02 rad it is right.
+    func, cov, P = three_link_arm(0.25)
+    with pytest.raises(CheckFailed) as failed:
+        check.covariance(F, func, cov, P)
+    lam = failed.value.verdict.details["eigenvalues"]
+    assert 2.2 < lam[-1] < 2.45 and all(0.95 < x < 1.05 for x in lam[:-1])
+    with pytest.raises(CheckFailed) as failed:
+        check.covariance(F, func, cov, P, coverage=0.95)
+    assert 0.86 < failed.value.verdict.details["inside"] < 0.9
+    func, cov, P = three_link_arm(0.02)
+    ver = check.covariance(F, func, cov, P, coverage=0.95)
+    assert ver.passed and ver.details["n"] == check.covariance_sample_size(6, alpha=5e-7)[0]
+
+
+def test_coverage_sees_a_biased_mean_and_heavy_tails():
+    P = R0 @ C0 @ R0.T
+    assert check.covariance(F, to_global, C0, P, seed=3, coverage=0.95).passed
+    # the same samples around a centre 0.3 sigma off along the widest axis
+    w, V = np.linalg.eigh(P)
+    with pytest.raises(CheckFailed) as failed:
+        check.covariance(F, to_global, C0, P, seed=3, coverage=0.95,
+                         center=0.3 * np.sqrt(w[-1]) * V[:, -1])
+    assert_outside_coverage(failed.value.verdict)
+    # Student-t tails with the right covariance: the covariance test alone cannot see them
+    def heavy(x):
+        g = np.random.default_rng(5).chisquare(8, len(x))[:, None] / 8
+        return to_global(x) / np.sqrt(g) * np.sqrt(6 / 8)
+    with pytest.raises(CheckFailed) as failed:
+        check.covariance(F, heavy, C0, P, seed=3, coverage=0.95, resolution=0.2)
+    assert_outside_coverage(failed.value.verdict)
+
+
+def assert_outside_coverage(verdict):
+    lo, hi = verdict.details["coverage_interval"]
+    assert not lo <= verdict.details["inside"] <= hi, verdict.text()
 
 
 # ---------------------------------------------------------------------------------------------

@@ -552,6 +552,17 @@ def test_covariance_recovers_the_sampling_covariance(rng, group, side):
 # Mahalanobis distance and coverage
 
 
+def rounding_distance(T, S):
+    """The Mahalanobis distance rounding alone can put between T and T itself.
+
+    ``Log(T^-1 T)`` is the rounding of a product of 4x4 matrices: at most ~16 eps per entry of
+    size ``1 + |t|`` (a generous count of the operations), and the whitening divides it by at
+    most the smallest standard deviation of ``S``.
+    """
+    size = 1.0 + np.linalg.norm(T[:3, 3])
+    return 16 * np.finfo(float).eps * size * np.sqrt(6) / np.sqrt(np.linalg.eigvalsh(S)[0])
+
+
 def test_mahalanobis_is_the_whitened_norm(rng):
     T, S = element(rng, "SE3"), random_cov(rng, 6, 0.2)
     Ts = u.sample(T, S, 50, rng)
@@ -560,7 +571,9 @@ def test_mahalanobis_is_the_whitened_norm(rng):
     np.testing.assert_allclose(u.mahalanobis(Ts, T, S), expected, rtol=1e-10)
     # The distance does not depend on the side the covariance is written on.
     np.testing.assert_allclose(u.mahalanobis(Ts, T, u.to_left(T, S), "left"), expected, rtol=1e-10)
-    assert u.mahalanobis(T, T, S) == 0.0
+    # Log(T^-1 T) is rounding, a few eps per unit of |t| (its size depends on the BLAS kernel),
+    # and the distance divides it by at most the smallest standard deviation of S.
+    assert u.mahalanobis(T, T, S) <= rounding_distance(T, S)
 
 
 @pytest.mark.parametrize("group", GROUPS)
@@ -606,7 +619,7 @@ def test_gaussian_pose_wraps_the_functions(rng):
     np.testing.assert_allclose((a @ b.to_left()).cov, S, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(a.inverse().cov, u.inverse(T1, S1)[1])
     assert a.sample(5, 1).shape == (5, 4, 4)
-    np.testing.assert_allclose(a.mahalanobis(T1), 0.0)
+    assert a.mahalanobis(T1) <= rounding_distance(T1, S1)
     with pytest.raises(ValueError, match="side"):
         u.GaussianPose(T1, S1, "up")
     with pytest.raises(ValueError, match="cov"):

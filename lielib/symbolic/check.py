@@ -13,8 +13,9 @@ name, the source and where in it the formula stands) and then checks it:
   random and near-singular inputs;
 * :func:`jacobian` -- a Jacobian against central finite differences, with the tolerance taken
   from a Richardson estimate of the finite-difference error;
-* :func:`covariance` -- a propagated covariance against Monte Carlo, with the sample size and
-  the tolerance computed from the sampling distribution of a covariance estimate.
+* :func:`covariance` -- a propagated covariance against Monte Carlo: the eigenvalues of the
+  whitened sample covariance against their sampling distribution (and, on request, the coverage
+  of a confidence region), at a sample size at which a variance wrong in any one direction fails.
 
 Each returns a :class:`Verdict`, which shows in a notebook as a short line (what was checked,
 how, the largest error) and carries a machine-readable record; a failing check raises
@@ -34,6 +35,7 @@ from statistics import NormalDist
 import mpmath
 import numpy as np
 import sympy as sp
+from scipy import stats
 
 from . import zero
 from .zero import unit  # noqa: F401  (re-exported: chapters write check.unit(n))
@@ -41,7 +43,9 @@ from .zero import unit  # noqa: F401  (re-exported: chapters write check.unit(n)
 __all__ = [
     "CheckFailed", "Formula", "Verdict", "Erratum", "formula", "unit",
     "identity", "first_order", "series", "agree", "jacobian", "covariance",
-    "covariance_sample_size", "covariance_standard_error",
+    "covariance_sample_size", "covariance_standard_error", "covariance_statistic",
+    "covariance_critical", "covariance_power", "whitened_eigenvalues", "eigenvalue_interval",
+    "coverage_interval",
     "refute_identity", "refute_value", "erratum", "RECORD_CLASS", "SCHEMA",
 ]
 
@@ -576,37 +580,129 @@ def covariance_standard_error(P, n):
     return np.sqrt((P * P + np.outer(d, d)) / (n - 1))
 
 
-def covariance_sample_size(m, resolution=0.05, alpha=1e-6, power=0.999):
-    """Draws needed to detect a deviation of ``resolution * sqrt(P_ii P_jj)`` in any entry.
+def whitened_eigenvalues(S, P):
+    """Eigenvalues of ``P^-1/2 S P^-1/2``, ascending: how ``S`` differs from ``P`` direction by direction.
 
-    Each of the ``K = m(m+1)/2`` entries is tested at level ``alpha / K`` (Bonferroni), two-sided;
-    under the null its standard deviation is at most ``sqrt(2 / (n-1)) sqrt(P_ii P_jj)``, so
-    ``n - 1 = 2 ((z_{1 - alpha/2K} + z_power) / resolution)^2``. Returns ``(n, z_critical)``.
+    All equal to 1 when ``S = P``; an eigenvalue ``1 + r`` means that along one direction the
+    variance of ``S`` is ``1 + r`` times the variance ``P`` predicts, whatever the scale and the
+    orientation of ``P``.
     """
-    K = m * (m + 1) // 2
-    z_crit = NormalDist().inv_cdf(1 - alpha / (2 * K))
-    z_pow = NormalDist().inv_cdf(power)
-    n = int(math.ceil(2 * ((z_crit + z_pow) / resolution) ** 2)) + 1
-    return n, z_crit
+    w, V = np.linalg.eigh(np.asarray(P, dtype=np.float64))
+    if w[0] <= 1e-12 * w[-1] or w[-1] <= 0:
+        raise ValueError(f"predicted covariance must be positive definite to whiten against, got "
+                         f"eigenvalues {w[0]:.3g} ... {w[-1]:.3g} (shape {P.shape}); check the "
+                         "covariance on the range of P instead")
+    root = V / np.sqrt(w)                                      # P^-1/2 = V diag(w^-1/2) V^T
+    W = (root.T @ np.asarray(S, dtype=np.float64) @ root)
+    return np.linalg.eigvalsh((W + W.T) / 2)
+
+
+def _bartlett(m, dof):
+    """Bartlett's factor, which makes the likelihood-ratio statistic chi-square to O(dof^-2)."""
+    return 1.0 - (2 * m * m + 3 * m - 1) / (6.0 * dof * (m + 1))
+
+
+def covariance_statistic(lam, n):
+    """Likelihood-ratio statistic of ``S = P`` from the whitened eigenvalues ``lam`` of ``n`` draws.
+
+    ``(n - 1) rho sum_i (lam_i - log lam_i - 1)`` with Bartlett's ``rho``: under ``S ~ Wishart(P,
+    n - 1) / (n - 1)`` it is chi-square with ``m (m + 1) / 2`` degrees of freedom (Anderson 2003,
+    §10.8; Muirhead 1982, Thm 8.4.7). Each term is 0 at ``lam_i = 1`` and grows on both sides.
+    """
+    lam = np.asarray(lam, dtype=np.float64)
+    m, dof = lam.size, n - 1
+    return float(dof * _bartlett(m, dof) * np.sum(lam - np.log(lam) - 1.0))
+
+
+def covariance_critical(m, n, alpha=1e-6):
+    """The value of :func:`covariance_statistic` a right ``m x m`` covariance exceeds with probability ``alpha``."""
+    return float(stats.chi2.isf(alpha, m * (m + 1) // 2))
+
+
+def _g_inverse(c):
+    """The two roots ``lo < 1 < hi`` of ``lam - log(lam) - 1 = c`` (c > 0)."""
+    from scipy.optimize import brentq
+    g = lambda x: x - math.log(x) - 1.0 - c
+    hi_end = 2.0
+    while g(hi_end) < 0:
+        hi_end *= 2
+    return brentq(g, math.exp(-1.0 - c) / 2, 1.0), brentq(g, 1.0, hi_end)
+
+
+def eigenvalue_interval(m, n, alpha=1e-6):
+    """``(lo, hi)``: a check of ``n`` draws passes only when every whitened eigenvalue lies in it.
+
+    One eigenvalue's own term of :func:`covariance_statistic` must stay below the critical value.
+    """
+    dof = n - 1
+    return _g_inverse(covariance_critical(m, n, alpha) / (dof * _bartlett(m, dof)))
+
+
+def covariance_power(m, n, resolution, alpha=1e-6):
+    """A lower bound on the probability that a variance wrong by ``1 ± resolution`` in one direction fails.
+
+    If the true covariance is ``P^1/2 D P^1/2`` with ``D = diag(1 + r, 1, ...)``, the whitened
+    sample variance along that direction is ``(1 + r) chi2_{n-1} / (n - 1)`` exactly, the largest
+    whitened eigenvalue is at least that (Rayleigh), and the statistic is at least that
+    eigenvalue's own term: the check fails whenever it passes ``hi`` of :func:`eigenvalue_interval`.
+    The same holds below for ``1 - r`` and ``lo``; the smaller of the two probabilities is returned.
+    """
+    dof = n - 1
+    lo, hi = eigenvalue_interval(m, n, alpha)
+    r = float(resolution)
+    up = stats.chi2.sf(hi * dof / (1 + r), dof)
+    down = stats.chi2.cdf(lo * dof / (1 - r), dof) if r < 1 else 1.0
+    return float(min(up, down))
+
+
+def covariance_sample_size(m, resolution=0.05, alpha=1e-6, power=0.999):
+    """The fewest draws at which a variance wrong by ``1 ± resolution`` in any one direction fails.
+
+    Smallest ``n`` with :func:`covariance_power` ``>= power`` (a bound, so the true power is
+    higher: other eigenvalues add to the statistic too). Returns ``(n, critical value)``.
+    """
+    if not 0 < resolution < 1:
+        raise ValueError(f"resolution must lie in (0, 1), got {resolution!r}")
+    lo, hi = m + 2, m + 2
+    while covariance_power(m, hi, resolution, alpha) < power:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if covariance_power(m, mid, resolution, alpha) >= power else (mid, hi)
+    return hi, covariance_critical(m, hi, alpha)
+
+
+def coverage_interval(n, level, alpha):
+    """The counts of ``n`` draws inside a ``level`` region a right Gaussian stays within (two-sided ``alpha``)."""
+    return (int(stats.binom.ppf(alpha / 2, n, level)), int(stats.binom.isf(alpha / 2, n, level)))
 
 
 def covariance(f, func, cov, predicted, *, mean=None, seed=0, resolution=0.05, alpha=1e-6,
-               power=0.999, n=None, what=None):
+               power=0.999, n=None, coverage=None, center=None, what=None):
     """Check a propagated covariance ``predicted`` against Monte Carlo through ``func``.
 
     Draws ``x ~ N(mean, cov)`` (``n`` from :func:`covariance_sample_size` unless given, seeded),
     computes ``y = func(x)`` batched ((n, k) -> (n, m)) and the sample covariance ``S`` of ``y``.
-    Passes when every ``|S_ij - P_ij|`` is within ``z_critical`` standard errors
-    (:func:`covariance_standard_error` of ``P = predicted``). The comparison includes the
-    linearization error of ``predicted``: choose ``cov`` small enough for it to be negligible
-    against ``resolution``.
+    The test is on the shape, not entry by entry: the eigenvalues of ``P^-1/2 S P^-1/2``
+    (:func:`whitened_eigenvalues`) must all be near 1, judged by the likelihood-ratio statistic
+    (:func:`covariance_statistic`, chi-square under a right ``P``) at level ``alpha``; ``n`` is
+    chosen so that a variance wrong by ``1 ± resolution`` along any single direction fails with
+    probability at least ``power``, however thin that direction is.
+
+    ``coverage`` (a level such as 0.95) adds the test a confidence region makes: the fraction of
+    ``y`` inside the ellipsoid ``(y - c)^T P^-1 (y - c) <= chi2_m(level)`` around ``center``
+    (default ``func(mean)``) must be a binomial count at that level. It sees a biased mean and
+    non-Gaussian tails, which a covariance cannot. The two tests then share ``alpha``.
+    The comparison includes the linearization error of ``predicted``: at large noise a
+    first-order covariance fails, as it should.
     """
     F = _formula(f)
     cov = np.asarray(cov, dtype=np.float64)
     P = np.asarray(predicted, dtype=np.float64)
     k, m = cov.shape[0], P.shape[0]
     mean = np.zeros(k) if mean is None else np.asarray(mean, dtype=np.float64)
-    n_needed, z_crit = covariance_sample_size(m, resolution, alpha, power)
+    a_cov = alpha if coverage is None else alpha / 2
+    n_needed, _ = covariance_sample_size(m, resolution, a_cov, power)
     n = n_needed if n is None else int(n)
     rng = np.random.default_rng(seed)
     w, V = np.linalg.eigh(cov)
@@ -617,18 +713,34 @@ def covariance(f, func, cov, predicted, *, mean=None, seed=0, resolution=0.05, a
     if y.shape != (n, m):
         raise ValueError(f"func returned shape {y.shape}, expected {(n, m)}")
     S = np.cov(y, rowvar=False).reshape(m, m)
-    se = covariance_standard_error(P, n)
-    floor = 1e-12 * max(float(np.abs(np.diag(P)).max()), 1e-300) / math.sqrt(n)
-    z = np.abs(S - P) / np.maximum(se, floor)
-    scale = np.sqrt(np.outer(np.abs(np.diag(P)), np.abs(np.diag(P))))
-    rel = float((np.abs(S - P) / np.maximum(scale, 1e-300)).max())
-    zmax = float(z.max())
-    how = (f"{n} seeded Gaussian draws (seed {seed}); max |S − P| = {zmax:.2f} standard errors "
-           f"(Wishart) against {z_crit:.2f} allowed (α = {alpha:g} over {m * (m + 1) // 2} "
-           f"entries); largest deviation {rel:.2g} of √(P_ii P_jj), resolution {resolution:g}")
-    return _finish(Verdict(F, "covariance", "numeric", what or F.name, how, zmax, z_crit,
-                           zmax <= z_crit,
-                           {"n": n, "seed": seed, "z_critical": z_crit, "relative": rel}))
+    lam = whitened_eigenvalues(S, P)
+    stat = covariance_statistic(lam, n)
+    crit = covariance_critical(m, n, a_cov)
+    lo, hi = eigenvalue_interval(m, n, a_cov)
+    passed = stat <= crit
+    K = m * (m + 1) // 2
+    how = (f"{n} seeded Gaussian draws (seed {seed}, Monte Carlo); eigenvalues of P^-1/2 S P^-1/2 "
+           f"{' '.join(f'{v:.3f}' for v in lam)} (one alone must lie in [{lo:.3f}, {hi:.3f}]); "
+           f"likelihood-ratio statistic {stat:.1f} against {crit:.1f} (chi-square, {K} dof, "
+           f"α = {a_cov:g}); a variance wrong by {resolution:g} in one direction fails with "
+           f"probability ≥ {covariance_power(m, n, resolution, a_cov):.3g}")
+    details = {"n": n, "seed": seed, "eigenvalues": [float(v) for v in lam], "statistic": stat,
+               "critical": crit, "interval": [lo, hi], "alpha": a_cov}
+    if coverage is not None:
+        c = np.asarray(func(mean[None, :]), dtype=np.float64).reshape(m) if center is None \
+            else np.asarray(center, dtype=np.float64).reshape(m)
+        d = y - c
+        r2 = np.einsum("ni,ij,nj->n", d, np.linalg.inv(P), d)
+        inside = int(np.count_nonzero(r2 <= stats.chi2.ppf(coverage, m)))
+        k_lo, k_hi = coverage_interval(n, coverage, alpha / 2)
+        ok = k_lo <= inside <= k_hi
+        passed = passed and ok
+        how += (f"; the {100 * coverage:g} % region holds {100 * inside / n:.2f} % of the draws "
+                f"(a right Gaussian: {100 * k_lo / n:.2f}-{100 * k_hi / n:.2f} %, binomial, "
+                f"α = {alpha / 2:g})")
+        details.update(coverage=coverage, inside=inside / n, coverage_interval=[k_lo / n, k_hi / n])
+    return _finish(Verdict(F, "covariance", "numeric", what or F.name, how, stat, crit,
+                           passed, details))
 
 
 # ---------------------------------------------------------------------------------------------
