@@ -1338,7 +1338,8 @@ def _mc_verify(got, Ts, Ss, n, seed):
     if np.all(z_left < 6.0):
         return ("these are the statistics of left errors Log(T* T^-1); the exercise measures "
                 "right errors Log(T^-1 T*)")
-    if np.allclose(S_mc, 0.0):
+    # zero relative to the link covariances (allclose's absolute 1e-8 would call small ones zero)
+    if np.abs(S_mc).max() <= 1e-9 * np.abs(Ss).max():
         return "the Monte Carlo covariance is zero: are the samples perturbed at all?"
     if np.allclose(S_mc, Ss.sum(axis=0), rtol=0.2):
         return ("this looks like the sum of the link covariances: the perturbations must be "

@@ -124,7 +124,9 @@ def test_kinematic_covariances_are_the_second_moments(rng):
     np.testing.assert_allclose(S, sum(np.outer(x, x) for x in r) / 9, atol=1e-14)
     np.testing.assert_allclose(S0, sum(np.outer(x, x) for x in r0) / 9, atol=1e-14)
     for M in (S, S0):
-        np.testing.assert_array_equal(M, M.T)
+        # einsum adds the same products in the same order for (i, j) and (j, i); a few ulps
+        # of the largest entry allow for a summation path that does not
+        np.testing.assert_allclose(M, M.T, rtol=0, atol=4 * np.finfo(float).eps * np.abs(M).max())
         assert np.linalg.eigvalsh(M).min() > 0
 
 
@@ -191,7 +193,9 @@ def test_kinematic_confidence_of_pure_translations_is_flat(rng):
     t = rng.standard_normal((6, 3))
     dq = dualquat.from_rt(np.eye(3), t)
     kc = C.kinematic_confidence(dq)  # documented: builds, with zero rotational radii
-    np.testing.assert_array_equal(kc.radii_r, 0.0)
+    # no rotation at all: the rotational radii vanish to the rounding of the translations
+    # (the square root of a rounding-sized eigenvalue, sqrt(eps) of the scale)
+    assert np.all(kc.radii_r <= np.sqrt(np.finfo(float).eps) * kc.radii_r0.max())
     assert np.all(kc.radii_r0 > 0)
     with pytest.raises(ValueError, match="degenerate"):
         kc.contains(dq)
@@ -275,7 +279,7 @@ def test_printed_tables_are_consistent_transcriptions():
         assert np.max(np.abs(np.sum(q[:, :4] * q[:, 4:], axis=1))) < 2e-4
     for s, lam in (("table5_sigma_r", "table5_lambda_r"), ("table5_sigma_r0", "table5_lambda_r0")):
         S = t[s].printed
-        np.testing.assert_array_equal(S, S.T)
+        np.testing.assert_array_equal(S, S.T)  # printed numbers, not computed: exactly symmetric
         # trace = sum of eigenvalues, to the rounding of six printed numbers
         assert abs(np.trace(S) - t[lam].printed.sum()) <= 6 * 0.005
 

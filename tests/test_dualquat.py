@@ -182,7 +182,7 @@ def test_log_is_half_se3_log(rng):
     T = se3.random(rng, (60,), translation_scale=3.0)
     L = dq.log(dq.from_matrix(T))
     assert L.shape == (60, 8)
-    np.testing.assert_array_equal(L[:, [0, 4]], 0.0)
+    np.testing.assert_array_equal(L[:, [0, 4]], 0.0)  # assigned, not computed: a pure quaternion
     np.testing.assert_allclose(L, half_twist(se3.log(T)), atol=1e-12)
     # and log(-dq) = log(dq): the sign is chosen with qr_w >= 0
     np.testing.assert_allclose(dq.log(-dq.from_matrix(T)), L, atol=1e-15)
@@ -279,12 +279,13 @@ def test_screw_pure_translation_and_identity():
     T[:3, 3] = [1.0, -2.0, 2.0]
     l, m, theta, d = dq.to_screw(dq.from_matrix(T))
     np.testing.assert_allclose(l, [1 / 3, -2 / 3, 2 / 3], atol=1e-15)
-    np.testing.assert_array_equal(m, 0.0)
-    assert theta == 0.0 and d == pytest.approx(3.0)
+    # no rotation: the moment and the angle vanish to rounding (angles to ~eps rad)
+    np.testing.assert_allclose(m, 0.0, atol=1e-15)
+    assert abs(theta) <= 1e-15 and d == pytest.approx(3.0)
     np.testing.assert_allclose(dq.to_matrix(dq.from_screw(l, m, theta, d)), T, atol=1e-15)
     l, m, theta, d = dq.to_screw(dq.identity())
-    np.testing.assert_array_equal(l, [1.0, 0.0, 0.0])
-    assert theta == 0.0 and d == 0.0
+    np.testing.assert_array_equal(l, [1.0, 0.0, 0.0])  # the documented default axis, assigned
+    assert abs(theta) <= 1e-15 and abs(d) <= 1e-15
     # m is irrelevant when theta = 0 (only a Plücker-consistent one is accepted)
     np.testing.assert_allclose(dq.from_screw(l, [0.0, 4.0, 5.0], 0.0, 2.0),
                                dq.from_matrix(np.r_[np.c_[np.eye(3), [2.0, 0, 0]], [[0, 0, 0, 1]]]), atol=1e-15)
@@ -317,7 +318,7 @@ def test_screw_matches_pytransform3d(rng):
     Q = dq.from_matrix(np.r_[np.c_[np.eye(3), [0.0, 3.0, 4.0]], [[0, 0, 0, 1]]])
     q, s, h, th = pt.screw_parameters_from_dual_quaternion(Q)
     l, m, theta, d = dq.to_screw(Q)
-    assert h == np.inf and th == pytest.approx(d) and theta == 0.0
+    assert h == np.inf and th == pytest.approx(d) and abs(theta) <= 1e-15  # inf: pytransform3d's flag
     np.testing.assert_allclose(l, s)
 
 

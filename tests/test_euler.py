@@ -118,13 +118,13 @@ def test_gimbal_lock_exact_reconstruction_warning_and_flag(rng, seq):
     R = E.to_matrix(a, seq)
     with pytest.warns(E.GimbalLockWarning, match="gimbal lock in 40 of 40"):
         angles = E.from_matrix(R, seq)
-    np.testing.assert_array_equal(angles[:, 2], 0.0)  # the third angle, as scipy chooses
+    np.testing.assert_array_equal(angles[:, 2], 0.0)  # the third angle, set to 0 as scipy does
     np.testing.assert_allclose(E.to_matrix(angles, seq), R, atol=TOL)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         flagged, gimbal = E.from_matrix(R, seq, return_gimbal=True)
     assert gimbal.all()
-    np.testing.assert_array_equal(flagged, angles)
+    np.testing.assert_array_equal(flagged, angles)  # the same computation twice: deterministic
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         ref = Rotation.from_matrix(R).as_euler(seq)

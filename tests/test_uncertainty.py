@@ -477,7 +477,7 @@ def test_sample_has_the_requested_distribution(rng, group, side):
     assert samples.shape == (50_000,) + T.shape
     assert_mc(minus(group, T, samples, side), S)
     again = u.sample(T, S, 10, np.random.default_rng(7), side)
-    np.testing.assert_array_equal(again, u.sample(T, S, 10, 7, side))
+    np.testing.assert_array_equal(again, u.sample(T, S, 10, 7, side))  # same seed, same numbers
     assert u.sample(T, S, 0, rng, side).shape == (0,) + T.shape
 
 

@@ -106,7 +106,8 @@ def test_axes_are_batched_and_dim_overrides_the_radius(rng):
 
 def test_a_singular_covariance_gives_a_flat_ellipsoid():
     radii, axes = viz.ellipsoid_axes(np.diag([1.0, 1.0, 0.0]))
-    assert radii[-1] == 0.0
+    # a zero eigenvalue comes back as rounding (a few eps of the largest), its radius as the root
+    assert radii[-1] <= radii[0] * np.sqrt(3 * np.finfo(float).eps)
     np.testing.assert_allclose(np.abs(axes[:, 2]), [0.0, 0.0, 1.0])
 
 
@@ -141,7 +142,7 @@ def test_ellipse_points_are_closed_and_at_the_radius_of_dim(rng, dim):
 def test_projection_keeps_the_coordinates_and_their_block(rng, plane, idx):
     cov, mean = random_cov(rng), rng.standard_normal(3)
     m2, c2 = viz.project(mean, cov, plane)
-    np.testing.assert_array_equal(m2, mean[list(idx)])
+    np.testing.assert_array_equal(m2, mean[list(idx)])  # selected entries, copied exactly
     np.testing.assert_array_equal(c2, cov[np.ix_(idx, idx)])
 
 
