@@ -109,9 +109,19 @@ def _side(side):
 
 # -- means ---------------------------------------------------------------------------------------
 def _hemisphere(dq):
-    """Flip each Q_i to -Q_i (the same displacement) when qr_i . qr_1 < 0, so the sum of eq. (8)
-    does not cancel antipodal copies of nearby displacements."""
-    dots = np.sum(dq[..., :4] * dq[..., :1, :4], axis=-1, keepdims=True)
+    """Turn every Q_i into one hemisphere, chosen from all the data at once.
+
+    Q and -Q are the same displacement, but the sum of eq. (8) would cancel them. The hemisphere
+    is that of u, the dominant eigenvector of sum_i qr_i qr_i^T (the axis the real parts cluster
+    about, whatever their signs: Markley et al. 2007): Q_i becomes -Q_i when qr_i . u < 0. The
+    rule does not depend on the order of the data, and it is equivariant: a unit A, B map the
+    qr_i by an orthogonal 4 x 4 matrix, which carries u along. u's own sign only decides the
+    sign of the result, and is taken on Q_1's side so that one displacement stays itself.
+    """
+    qr = dq[..., :4]
+    u = np.linalg.eigh(np.einsum("...ni,...nj->...ij", qr, qr))[1][..., :, -1]
+    u = np.where(np.sum(qr[..., 0, :] * u, axis=-1, keepdims=True) < 0.0, -u, u)
+    dots = np.sum(qr * u[..., None, :], axis=-1, keepdims=True)
     return np.where(dots < 0.0, -dq, dq)
 
 
@@ -121,15 +131,16 @@ def dual_quaternion_mean(dq, tol=UNIT_TOL):
     ``dq`` (..., n, 8) unit dual quaternions; returns (..., 8), a unit dual quaternion. The
     division by the dual number S = |qr_s| + eps (qr_s . qd_s)/|qr_s| of the sum s scales the real
     part to unit length and removes the dual part's component along it (Study condition).
-    Signs are first aligned with Q_1's hemisphere (see :func:`_hemisphere`); the result is
+    Signs are first aligned to one hemisphere chosen from all the data (see :func:`_hemisphere`),
+    so the mean does not depend on the order of the Q_i nor on their signs; the result is
     equivariant, mean(A Q_i B) = A mean(Q_i) B for unit A, B, like the iterative mean on SE(3),
-    :func:`lielib.uncertainty.mean`, with which it agrees to second order in the spread. The formula is meant for data
-    spread well within a hemisphere; for wider spreads it still returns a unit dual quaternion,
-    but one that depends on which displacement comes first.
+    :func:`lielib.uncertainty.mean`, with which it agrees to second order in the spread. The
+    formula is meant for data spread well within a hemisphere; for wider spreads it still
+    returns a unit dual quaternion, a biased mean.
     """
     dq = _set_of(_unit_dual(dq, "dq", tol), "dq", (8,), 1)
-    # After the alignment every qr_i . qr_1 >= 0, so the real part of the sum has
-    # |sum qr_i| >= sum qr_i . qr_1 >= 1: the dual division never meets a zero real part.
+    # After the alignment every qr_i . u >= 0, so |sum qr_i| >= sum |qr_i . u| >= sqrt(lambda_max)
+    # >= sqrt(n / 4) (the trace of sum qr qr^T is n): the dual division never meets a zero.
     return dualquat.normalize(np.sum(_hemisphere(dq), axis=-2))
 
 

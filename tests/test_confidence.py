@@ -62,6 +62,35 @@ def test_mean_is_unit_and_batched(rng):
     same_pose(v[0], v[1], 1e-12)  # the mean does not depend on the order
 
 
+def test_mean_does_not_depend_on_the_order_or_the_signs_at_a_wide_spread(rng):
+    # 50 deg of spread: some displacements lie more than a half turn (of the quaternion sphere's
+    # 90 deg) from others, so a rule that aligns to one of them depends on which comes first.
+    dq = dualquat.from_matrix(cloud(rng, 40, np.radians(50.0))[1])
+    v = C.dual_quaternion_mean(dq)
+    for _ in range(5):
+        same_pose(C.dual_quaternion_mean(dq[rng.permutation(40)]), v, 1e-12)
+    # the farthest displacement first, as the confidence chapter tried it
+    far = np.argsort(np.abs(np.sum(dq[:, :4] * v[:4], axis=-1)))
+    same_pose(C.dual_quaternion_mean(dq[far]), v, 1e-12)
+    # every second sign flipped: each Q_i is the same displacement as -Q_i
+    flips = np.where(np.arange(40) % 2 == 0, -1.0, 1.0)[:, None]
+    same_pose(C.dual_quaternion_mean(flips * dq), v, 1e-12)
+
+
+def test_alignment_makes_distinct_nearby_displacements_with_one_sign_flipped_agree(rng):
+    center, T = cloud(rng, 7, 0.05)
+    dq = dualquat.from_matrix(T)
+    dq = dq * np.sign(np.sum(dq[:, :4] * dq[:1, :4], axis=-1, keepdims=True))
+    flipped = dq.copy()
+    flipped[3] *= -1.0
+    v = C.dual_quaternion_mean(dq)
+    same_pose(C.dual_quaternion_mean(flipped), v, 1e-12)
+    # without the alignment the flipped copy would cancel one displacement and add another's
+    # negative: the mean would move by about two of the seven, far above 1e-12
+    naive = dualquat.normalize(np.sum(flipped, axis=0))
+    assert np.linalg.norm(se3.minus(dualquat.to_matrix(v), dualquat.to_matrix(naive))) > 1e-3
+
+
 def test_mean_of_coaxial_screws_is_a_screw_about_that_axis(rng):
     # Yu et al. eqs. (9)-(10): displacements about one screw axis average to one about it.
     l = quaternion.normalize(np.r_[0.0, rng.standard_normal(3)])[1:]

@@ -485,10 +485,23 @@ def test_sample_with_a_singular_covariance(rng):
     T = element(rng, "SE3")
     S = np.zeros((6, 6))
     S[3:, 3:] = random_cov(rng, 3, 0.1)  # rotation only: the translation does not move
-    samples = u.sample(T, S, 1000, rng)
+    samples = u.sample(T, S, 20_000, rng)
     xi = se3.minus(T, samples)
-    np.testing.assert_allclose(xi[:, :3], 0.0, atol=1e-13)
-    assert np.all(np.std(xi[:, 3:], axis=0) > 0.03)
+    np.testing.assert_allclose(xi[:, :3], 0.0, atol=1e-13)  # rounding of T^-1 T Exp(0, phi)
+    # the samples have the covariance S itself, not that of its eigenvalues
+    assert_mc(xi[:, 3:], S[3:, 3:])
+    assert_mc_rejects(xi[:, 3:], np.diag(np.linalg.eigvalsh(S[3:, 3:])))
+    # rank 4 in directions that mix translation and rotation
+    A = rng.standard_normal((6, 4)) * 0.08
+    S4 = A @ A.T
+    xi = se3.minus(T, u.sample(T, S4, 20_000, rng))
+    assert_mc(xi, S4)
+    assert_mc_rejects(xi, np.diag(np.linalg.eigvalsh(S4)))
+    # nothing leaves the range of S4 but rounding: its zero eigenvalues come back as a few eps
+    # of the largest, the factor takes their roots, and a draw is at most ~6 standard normals
+    null = np.linalg.svd(A)[0][:, 4:]
+    eps_w = 6 * np.finfo(float).eps * np.linalg.eigvalsh(S4)[-1]
+    np.testing.assert_allclose(xi @ null, 0.0, atol=6 * np.sqrt(eps_w))
 
 
 @pytest.mark.parametrize("group", GROUPS)
