@@ -15,6 +15,7 @@ import pytest
 from bs4 import BeautifulSoup
 
 from tools.build_book import ROOT, build
+from lielib.symbolic import check
 
 PILOT = "book/part1/rotations-about-an-axis.html"
 PILOT_FORMULAS = ["so3.hat", "so3.hat_powers", "so3.rodrigues", "so3.exp", "so3.cayley",
@@ -101,7 +102,7 @@ def test_every_erratum_has_evidence(book_html):
         for a in entry.find_all("a"):
             assert_anchor_exists(page, a["href"])
         head = entry.find("p", class_="lielib-erratum-head")
-        assert head.find("em", class_="lielib-kind").get_text() in ("mathematical", "transcription")
+        assert head.find("em", class_="lielib-kind").get_text() in check._KINDS
         assert len(entry.find_all("span", class_="math")) >= 2  # what it prints, what is right
     gallo = [e for e in entries if "§5.3, the sentence before eq. (237)" in e.get_text()]
     assert gallo, "the pilot chapter's erratum of Gallo §5.3 is missing"
@@ -200,8 +201,14 @@ def load_extension():
     ({"schema": 1, "type": "erratum", "anchor": "e", "evidence": []}, False),
     ({"schema": 1, "type": "erratum", "anchor": "e",
       "evidence": [{"method": "identity", "status": "proved", "passed": True}]}, False),
-    ({"schema": 1, "type": "erratum", "anchor": "e",
+    ({"schema": 1, "type": "erratum", "anchor": "e", "kind": "mathematical",
       "evidence": [{"method": "refutation", "status": "refuted", "passed": True}]}, True),
+    ({"schema": 1, "type": "erratum", "anchor": "e", "kind": "cannot tell",
+      "evidence": [{"method": "refutation", "status": "refuted", "passed": True}]}, True),
+    ({"schema": 1, "type": "erratum", "anchor": "e", "kind": "a guess",
+      "evidence": [{"method": "refutation", "status": "refuted", "passed": True}]}, False),
+    ({"schema": 1, "type": "erratum", "anchor": "e",
+      "evidence": [{"method": "refutation", "status": "refuted", "passed": True}]}, False),
 ])
 def test_record_validation(monkeypatch, record, ok):
     mod = load_extension()
@@ -209,3 +216,16 @@ def test_record_validation(monkeypatch, record, ok):
     monkeypatch.setattr(mod, "_warn", lambda msg, doc, sub: warnings.append(msg))
     assert mod._valid(record, "doc") is ok
     assert bool(warnings) is not ok
+
+
+def test_the_extension_and_check_know_the_same_erratum_kinds():
+    assert load_extension().ERRATUM_KINDS == check._KINDS
+
+
+@pytest.mark.parametrize("kind", ["typographical", "notational", "cannot tell"])
+def test_erratum_takes_the_new_kinds_and_refuses_others(kind):
+    ref = check.refute_value(1.0, 2.0, tol=0.01)
+    e = check.erratum("gallo2022lie", "§1", "a", "b", ref, kind)
+    assert e.record()["kind"] == kind and f"({kind})" in e._repr_html_()
+    with pytest.raises(ValueError, match="kind must be one of"):
+        check.erratum("gallo2022lie", "§1", "a", "b", ref, "probably a typo")

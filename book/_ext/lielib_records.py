@@ -55,6 +55,10 @@ def _warn(message, docname, subtype):
     logger.warning(message, location=docname, type="lielib", subtype=subtype)
 
 
+#: The kinds an erratum may have; lielib.symbolic.check._KINDS holds the same (a test compares).
+ERRATUM_KINDS = ("mathematical", "transcription", "typographical", "notational", "cannot tell")
+
+
 def _valid(record, docname):
     """Check one record's shape and meaning; warn and return False when it cannot be used."""
     kind = record.get("type")
@@ -71,6 +75,10 @@ def _valid(record, docname):
     if kind == "erratum":
         evidence = record.get("evidence") or []
         where = f"{record.get('source')}, {record.get('where')}"
+        if record.get("kind") not in ERRATUM_KINDS:
+            _warn(f"erratum in {where} has the unknown kind {record.get('kind')!r} (one of "
+                  f"{', '.join(ERRATUM_KINDS)})", docname, "erratum")
+            return False
         if not evidence:
             _warn(f"erratum in {where} has no evidence", docname, "erratum")
             return False

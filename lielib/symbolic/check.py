@@ -58,7 +58,8 @@ SCHEMA = 1
 NUMERIC_IDENTITY_TOL = 1e-30
 
 _ID = re.compile(r"^[a-z0-9_]+(\.[a-z0-9_]+)+$")
-_KINDS = ("mathematical", "transcription")
+#: Whose slip an erratum is, as far as the book can tell (the errata appendix explains each).
+_KINDS = ("mathematical", "transcription", "typographical", "notational", "cannot tell")
 _FORMULAS = {}
 _ANCHORS = {}
 
@@ -836,8 +837,12 @@ def erratum(source, where, printed, right, evidence, kind, *, note="", support=(
     """Record that ``source`` at ``where`` prints ``printed`` (LaTeX) where ``right`` is right.
 
     ``evidence``: one or more passing verdicts of :func:`refute_identity` or :func:`refute_value`;
-    ``kind``: ``"mathematical"`` (the source's own slip) or ``"transcription"`` (only in the
-    transcribed copy); ``support``: verdicts that check the right version. Raises
+    ``kind``: ``"mathematical"`` (wrong as the source states it), ``"typographical"`` (a
+    misprint whose intent is clear: a misplaced parenthesis, a wrong operator symbol),
+    ``"notational"`` (an ambiguous notation, right under one reading), ``"transcription"``
+    (shown to come from the transcribed copy) or ``"cannot tell"`` (wrong in the copy the book
+    works from, and the book cannot tell whether the source or the transcription slipped);
+    ``support``: verdicts that check the right version. Raises
     :class:`CheckFailed` when evidence is missing or does not refute, ``ValueError`` on a bad kind.
     """
     if kind not in _KINDS:
