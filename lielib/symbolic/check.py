@@ -726,7 +726,8 @@ def covariance(f, func, cov, predicted, *, mean=None, seed=0, resolution=0.05, a
            f"α = {a_cov:g}); a variance wrong by {resolution:g} in one direction fails with "
            f"probability ≥ {covariance_power(m, n, resolution, a_cov):.3g}")
     details = {"n": n, "seed": seed, "eigenvalues": [float(v) for v in lam], "statistic": stat,
-               "critical": crit, "interval": [lo, hi], "alpha": a_cov}
+               "critical": crit, "interval": [lo, hi], "alpha": a_cov,
+               "sample_covariance": S.tolist()}
     if coverage is not None:
         c = np.asarray(func(mean[None, :]), dtype=np.float64).reshape(m) if center is None \
             else np.asarray(center, dtype=np.float64).reshape(m)
