@@ -509,6 +509,28 @@ def assert_outside_coverage(verdict):
     assert not lo <= verdict.details["inside"] <= hi, verdict.text()
 
 
+def test_replicates_accepts_the_right_mean_and_rejects_a_shifted_one():
+    rng = np.random.default_rng(21)
+    v = rng.normal([0.95, 0.5], [0.005, 0.01], size=(40, 2))
+    ver = check.replicates(F, v, [0.95, 0.5], how="a test")
+    assert ver.passed and ver.method == "Monte Carlo" and "Student t" in ver.how
+    # a shift of 1 % in the first column: 0.01 / (0.005 / sqrt(40)) = 12.6 standard errors
+    with pytest.raises(CheckFailed):
+        check.replicates(F, v, [0.94, 0.5])
+    with pytest.raises(ValueError, match="at least 3"):
+        check.replicates(F, v[:2], [0.95, 0.5])
+    # no false alarms beyond the level: at alpha = 0.05, 2000 experiments of 10 replicates
+    alarms = 0
+    for seed in range(2000):
+        x = np.random.default_rng(seed).normal(0.0, 1.0, size=(10, 1))
+        try:
+            check.replicates(F, x, [0.0], alpha=0.05)
+        except CheckFailed:
+            alarms += 1
+    lo, hi = check.coverage_interval(2000, 0.05, 1e-6)
+    assert lo <= alarms <= hi, alarms
+
+
 # ---------------------------------------------------------------------------------------------
 # refutations and errata
 

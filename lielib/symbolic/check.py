@@ -15,7 +15,9 @@ name, the source and where in it the formula stands) and then checks it:
   from a Richardson estimate of the finite-difference error;
 * :func:`covariance` -- a propagated covariance against Monte Carlo: the eigenvalues of the
   whitened sample covariance against their sampling distribution (and, on request, the coverage
-  of a confidence region), at a sample size at which a variance wrong in any one direction fails.
+  of a confidence region), at a sample size at which a variance wrong in any one direction fails;
+* :func:`replicates` -- independent repetitions of a Monte Carlo experiment against the values
+  they should average to, with Student's t on their own spread.
 
 Each returns a :class:`Verdict`, which shows in a notebook as a short line (what was checked,
 how, the largest error) and carries a machine-readable record; a failing check raises
@@ -45,7 +47,7 @@ __all__ = [
     "identity", "first_order", "series", "agree", "jacobian", "covariance",
     "covariance_sample_size", "covariance_standard_error", "covariance_statistic",
     "covariance_critical", "covariance_power", "whitened_eigenvalues", "eigenvalue_interval",
-    "coverage_interval",
+    "coverage_interval", "replicates",
     "refute_identity", "refute_value", "erratum", "RECORD_CLASS", "SCHEMA",
 ]
 
@@ -743,6 +745,36 @@ def covariance(f, func, cov, predicted, *, mean=None, seed=0, resolution=0.05, a
         details.update(coverage=coverage, inside=inside / n, coverage_interval=[k_lo / n, k_hi / n])
     return _finish(Verdict(F, "covariance", "numeric", what or F.name, how, stat, crit,
                            passed, details))
+
+
+def replicates(f, values, expected, *, alpha=1e-6, what=None, how=""):
+    """Check that independent Monte Carlo replicates ``values`` (R, k) average to ``expected`` (k,).
+
+    Each column is one quantity (say a coverage at one level), each row one independent repetition
+    of the whole experiment (a new fit and new test draws), so the rows carry every source of
+    noise, including the ones without a closed-form standard error. Column ``j`` passes when
+    ``|mean_j - expected_j| <= t * s_j / sqrt(R)``, ``s_j`` the sample standard deviation and
+    ``t`` Student's quantile with ``R - 1`` degrees of freedom at ``alpha / (2 k)`` (two-sided,
+    Bonferroni over the columns). ``how`` says what one replicate is.
+    """
+    F = _formula(f)
+    v = np.atleast_2d(np.asarray(values, dtype=np.float64))
+    e = np.broadcast_to(np.asarray(expected, dtype=np.float64), v.shape[1:])
+    R, k = v.shape
+    if R < 3:
+        raise ValueError(f"replicates needs at least 3 rows (repetitions), got shape {v.shape}")
+    t_crit = float(stats.t.isf(alpha / (2 * k), R - 1))
+    se = v.std(axis=0, ddof=1) / math.sqrt(R)
+    z = np.abs(v.mean(axis=0) - e) / np.maximum(se, 1e-300)
+    worst = int(np.argmax(z))
+    text = (f"{R} independent Monte Carlo replicates{' of ' + how if how else ''}; means "
+            f"{' '.join(f'{x:.4g}' for x in v.mean(axis=0))} against "
+            f"{' '.join(f'{x:.4g}' for x in e)}, at most {float(z[worst]):.2f} standard errors of the "
+            f"mean against {t_crit:.2f} allowed (Student t, {R - 1} dof, α = {alpha:g} over {k})")
+    return _finish(Verdict(F, "Monte Carlo", "numeric", what or F.name, text, float(z[worst]),
+                           t_crit, bool(np.all(z <= t_crit)),
+                           {"means": v.mean(axis=0).tolist(), "standard_errors": se.tolist(),
+                            "t_critical": t_crit}))
 
 
 # ---------------------------------------------------------------------------------------------
