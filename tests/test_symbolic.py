@@ -531,6 +531,23 @@ def test_replicates_accepts_the_right_mean_and_rejects_a_shifted_one():
     assert lo <= alarms <= hi, alarms
 
 
+def test_moments_of_standard_normals_follow_isserlis():
+    from lielib.symbolic import moments
+    t = vector("theta", 3)
+    assert moments.expectation(t[0] ** 4, t) == 3 and moments.expectation(t[0] ** 6, t) == 15
+    assert moments.expectation(t[0] ** 2 * t[1] ** 2, t) == 1
+    assert moments.expectation(t[0] ** 3 * t[1] + t[2], t) == 0
+    # against scipy's moments of N(0, 1) up to order 8
+    for k in range(9):
+        assert float(moments.expectation(t[0] ** k, t)) == pytest.approx(stats.norm.moment(k))
+    # the covariance of an affine map, derived, is A M M^T A^T and not A^T M M^T A
+    from lielib.symbolic import matrix
+    A, M, mu, c = matrix("A"), matrix("M"), vector("mu"), vector("c")
+    C = moments.covariance_of(A * (mu + M * t) + c, t)
+    assert sp.expand(C - A * M * M.T * A.T) == sp.zeros(3, 3)
+    assert sp.expand(C - A.T * M * M.T * A) != sp.zeros(3, 3)
+
+
 # ---------------------------------------------------------------------------------------------
 # refutations and errata
 

@@ -697,7 +697,9 @@ def covariance(f, func, cov, predicted, *, mean=None, seed=0, resolution=0.05, a
     (default ``func(mean)``) must be a binomial count at that level. It sees a biased mean and
     non-Gaussian tails, which a covariance cannot. The two tests then share ``alpha``.
     The comparison includes the linearization error of ``predicted``: at large noise a
-    first-order covariance fails, as it should.
+    first-order covariance fails, as it should. The chi-square law of the statistic assumes
+    Gaussian ``y``; heavy tails make the sample covariance noisier than that law says, so keep
+    the noise small enough for ``y`` to be near Gaussian, and ask for ``coverage`` to see it.
     """
     F = _formula(f)
     cov = np.asarray(cov, dtype=np.float64)
