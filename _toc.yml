@@ -10,7 +10,10 @@ parts:
     chapters:
       - file: book/part1/index
         sections:
+          - file: book/part1/points-vectors-frames
           - file: book/part1/rotations-about-an-axis
+          - file: book/part1/rotations
+          - file: book/part1/quaternions
   - caption: II Lie groups
     chapters:
       - file: book/part2/index
@@ -22,6 +25,7 @@ parts:
           - file: book/part3/kinematic-chains
           - file: book/part3/gaussian-lie-groups
           - file: book/part3/confidence-regions
+          - file: book/part3/registration
       - file: book/exercises/index
         sections:
           - glob: book/exercises/ex*
@@ -31,6 +35,7 @@ parts:
         sections:
           - file: book/part4/integration
           - file: book/part4/gauss-newton
+          - file: book/part4/kalman-filtering
   - caption: Appendices
     chapters:
       - file: book/appendices/index
