@@ -1277,6 +1277,16 @@ question("zyx_to_matrix", parts=(Part("", (3, 3)),), case=_zyx_case,
          forbidden=lambda: [_euler().to_matrix, _euler().from_matrix], tol=1e-10)
 
 
+def _library(module, *names):
+    """The functions ``names`` of ``lielib.<module>`` that exist (a question forbids them)."""
+    import importlib
+    try:
+        found = importlib.import_module(f"lielib.{module}")
+    except ImportError:
+        return []
+    return [getattr(found, n) for n in names if hasattr(found, n)]
+
+
 def _euler():
     from lielib import euler
     return euler
@@ -1751,6 +1761,7 @@ question("register", parts=(Part("R", (3, 3)), Part("t", (3,))), case=_registrat
              "the centroids must be removed before the SVD": _naive_svd(A, B, centre=False),
              "the SVD returned a reflection (det R = -1): flip the sign of the last column of "
              "V": _naive_svd(A, B)},
+         forbidden=lambda: _library("registration", "register", "cross_covariance", "icp"),
          tol=1e-7)
 
 
@@ -1792,6 +1803,7 @@ question("tre_rms", parts=(Part("", ()),), case=_tre_case, reference=_tre,
              "principal axes is missing": (np.array(math.sqrt(3) * sigma / math.sqrt(len(A))),),
              "this is TRE squared; the question asks for the RMS TRE": (
                  _tre(A, target, sigma)[0] ** 2,)},
+         forbidden=lambda: _library("registration", "tre_expected", "registration_covariance"),
          tol=1e-5)
 
 
@@ -1849,7 +1861,9 @@ def _ekf_variants(R, P, g, y, sigma):
 
 
 question("ekf_update", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_ekf_case,
-         reference=_ekf_update, variants=_ekf_variants, tol=1e-6)
+         reference=_ekf_update, variants=_ekf_variants,
+         forbidden=lambda: _library("estimation", "update", "reset", "reset_jacobian", "gain",
+                                    "joseph", "innovation_covariance"), tol=1e-6)
 
 
 def _predict_case(rng, edge):
@@ -1886,7 +1900,7 @@ question("ekf_predict", parts=(Part("R", (3, 3)), Part("P", (3, 3))), case=_pred
              "the increment is applied on the left, Exp(omega dt) R; the rates are in the "
              "body frame": (so3.exp(w * dt) @ R, None)})(
                  *_predict_jacobians(w, dt), R @ so3.exp(w * dt)),
-         tol=1e-6)
+         forbidden=lambda: _library("estimation", "predict"), tol=1e-6)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -2063,7 +2077,8 @@ question("quat_slerp", parts=(Part("", (4,)),), case=_slerp_case, reference=_sle
              "goes the long way round": _long_slerp(q0, q1, t),
              "t and 1 - t are swapped: at t = 0 the result must be q0": _slerp_q(q0, q1, 1 - t)},
          forbidden=lambda: [so3.slerp, so3.exp, so3.log, _quat().exp, _quat().log,
-                            _quat().to_matrix, _quat().from_matrix], tol=1e-8)
+                            _quat().to_matrix, _quat().from_matrix]
+         + _library("quaternion", "slerp", "multiply"), tol=1e-8)
 
 
 # ---------------------------------------------------------------------------------------------

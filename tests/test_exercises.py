@@ -245,6 +245,11 @@ def _wrong_answers(kc):
         ("quat_compose", lambda p, q: (lambda r: r if r[0] >= 0 else -r)(np.concatenate(
             [[q[0] * p[0] - q[1:] @ p[1:]], q[0] * p[1:] + p[0] * q[1:]
              + np.cross(q[1:], p[1:])])), "reverse order"),
+        ("rotated_point_jacobian", lambda R, p: -hat(R @ p), "for a left perturbation"),
+        ("se3_adjoint", lambda T: np.block([[T[:3, :3], np.zeros((3, 3))],
+                                            [hat(T[:3, 3]) @ T[:3, :3], T[:3, :3]]]),
+         "for the order (phi, rho)"),
+        ("se3_exp", lambda xi: se3.from_rt(so3.exp(xi[3:]), xi[:3]), "the V matrix"),
     ]
 
 
