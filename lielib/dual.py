@@ -195,3 +195,45 @@ def arctan2(y, x):
     if np.any(r2 == 0):
         raise ValueError(f"arctan2: x and y both have zero real part (shape {np.shape(r2)})")
     return Dual(np.arctan2(y.re, x.re), (x.re * y.du - y.re * x.du) / r2)
+
+
+# -- forward-mode differentiation, dual vectors (Part II, chapter "Dual numbers") -----------------
+def derivative(f, x):
+    """``f'(x)`` by forward-mode differentiation: the dual part of ``f(x + eps)``.
+
+    By eq. (341), f(x + 1 eps) = f(x) + eps f'(x), exactly (no step size, no truncation): ``f``
+    must be written with the operations of :class:`Dual` and the functions of this module.
+    ``x`` a real array; returns ``(f(x), f'(x))``, element by element.
+    """
+    x = _check.array(x, "x", ())
+    y = f(Dual(x, np.ones_like(x)))
+    if not isinstance(y, Dual):
+        raise ValueError(f"derivative: f must return a Dual (got {type(y).__name__}); write it "
+                         "with Dual operations and lielib.dual functions")
+    return y.re, y.du
+
+
+def dot(a, b):
+    """Dual inner product of dual 3-vectors (Dual of shape (..., 3)): a sum of dual products,
+
+        <a, b> = a.re . b.re + eps (a.re . b.du + a.du . b.re),
+
+    a dual *number* (Dual of shape (...)); Gallo (2022) eq. (343) prints the list of the three
+    products instead of their sum. For unit lines it is the cosine of the dual angle between
+    them, cos(theta + eps d) = cos theta - eps d sin theta.
+    """
+    a, b = _as_dual(a, "a"), _as_dual(b, "b")
+    for name, v in (("a", a), ("b", b)):
+        if v.ndim < 1 or v.shape[-1] != 3:
+            raise ValueError(f"dot: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+    return Dual(np.sum(a.re * b.re, axis=-1),
+                np.sum(a.re * b.du + a.du * b.re, axis=-1))
+
+
+def cross(a, b):
+    """Dual cross product a x b = a.re x b.re + eps (a.re x b.du + a.du x b.re); Gallo eq. (344)."""
+    a, b = _as_dual(a, "a"), _as_dual(b, "b")
+    for name, v in (("a", a), ("b", b)):
+        if v.ndim < 1 or v.shape[-1] != 3:
+            raise ValueError(f"cross: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+    return Dual(np.cross(a.re, b.re), np.cross(a.re, b.du) + np.cross(a.du, b.re))

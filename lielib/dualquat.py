@@ -370,3 +370,45 @@ def from_dual_rodrigues(r, r0):
     r, r0 = np.broadcast_arrays(r, r0)
     one = np.ones(r.shape[:-1] + (1,))
     return normalize(_join(np.concatenate([one, r], -1), np.concatenate([0 * one, r0], -1)))
+
+
+# -- lines, blending (Part II, chapter "Dual numbers and dual quaternions") ---------------------
+def act_line(dq, l, m, tol=1e-6):
+    """Move the line with Plücker coordinates (l, m), m = p x l: dq (l + eps m) dq*.
+
+    The line as the pure dual quaternion (0, l) + eps (0, m) is moved by the quaternion
+    conjugate (not the one used for points): l' = R l, m' = R m + t x (R l). Returns (l', m').
+    ``dq`` (..., 8) unit, ``l``, ``m`` (..., 3).
+    """
+    dq = _unit(dq, "dq", tol)
+    l = _check.array(l, "l", (3,))
+    m = _check.array(m, "m", (3,))
+    lead = np.broadcast_shapes(dq.shape[:-1], l.shape[:-1], m.shape[:-1])
+    L = _join(_pure(np.broadcast_to(l, lead + (3,))), _pure(np.broadcast_to(m, lead + (3,))))
+    out = multiply(multiply(dq, L), conjugate_quaternion(dq))
+    return out[..., 1:4], out[..., 5:8]
+
+
+def dlb(dqs, weights, tol=1e-6):
+    """Dual-quaternion linear blending: the weighted sum of unit dual quaternions, normalized.
+
+    Kavan et al. (2008): DLB(w; q_1..q_n) = sum_i w_i q_i / |sum_i w_i q_i| with the dual-number
+    norm (:func:`normalize`). Each q_i is first given the sign of q_1 (q and -q are one pose), so
+    that the sum takes the short way. ``dqs`` (n, ..., 8) unit, ``weights`` (n, ...) broadcast
+    against the rest; the sum of the real parts must not vanish. Unlike ScLERP, DLB of two poses
+    is not a constant-speed screw motion, but it is a unit dual quaternion for any weights and
+    commutes with rigid changes of frame.
+    """
+    dqs = _unit(dqs, "dqs", tol)
+    if dqs.ndim < 2:
+        raise ValueError(f"dlb: dqs must be a stack (n, ..., 8) of dual quaternions, got shape {dqs.shape}")
+    w = _check.array(weights, "weights", ())
+    if w.ndim < 1 or w.shape[0] != dqs.shape[0]:
+        raise ValueError(f"dlb: weights must have shape (n, ...) with n = {dqs.shape[0]}, "
+                         f"got shape {w.shape}")
+    sign = np.where(np.sum(dqs[..., :4] * dqs[:1, ..., :4], axis=-1) < 0, -1.0, 1.0)
+    total = np.sum((w * sign)[..., None] * dqs, axis=0)
+    if np.any(np.linalg.norm(total[..., :4], axis=-1) <= tol):
+        raise ValueError("dlb: the weighted sum has a vanishing real part (weights cancel); "
+                         f"no pose to normalize to (shape {dqs.shape})")
+    return normalize(total)

@@ -386,3 +386,68 @@ def random(rng=None, size=(), translation_scale=1.0):
     R = so3.random(rng, size)
     t = translation_scale * rng.standard_normal(size + (3,))
     return from_rt(R, t)
+
+
+# ---------------------------------------------------------------------------------------------
+# Powers, twists of a motion, the adjoint of the algebra, BCH (Part II, chapter "Rigid motions")
+
+
+def power(T, t, tol=POSE_TOL):
+    """``T^t = Exp(t Log(T))`` for any real ``t``: the screw motion of ``T`` scaled by ``t``
+    (angle and translation along the screw axis both times t; Gallo 2022 eq. (130)).
+    (..., 4, 4), (...) -> (..., 4, 4).
+    """
+    T = _check.pose(T, "T", tol)
+    t = _check.array(t, "t", ())
+    return exp(t[..., None] * log(T, tol))
+
+
+def space_twist(T, T_dot, tol=POSE_TOL):
+    """Space twist ``xi^E = vee(T_dot T^-1) = (t_dot - omega^N x t, omega^N)``, (rho, phi) order;
+    Gallo (2022) eqs. (326), (425). -> (..., 6)."""
+    T = _check.pose(T, "T", tol)
+    T_dot = _check.array(T_dot, "T_dot", (4, 4))
+    return vee(T_dot @ inverse(T, tol))
+
+
+def body_twist(T, T_dot, tol=POSE_TOL):
+    """Body twist ``xi^B = vee(T^-1 T_dot) = (R^T t_dot, omega^B)``; Gallo (2022) eqs. (327),
+    (424). ``xi^E = Ad_T xi^B`` (eq. 434). -> (..., 6)."""
+    T = _check.pose(T, "T", tol)
+    T_dot = _check.array(T_dot, "T_dot", (4, 4))
+    return vee(inverse(T, tol) @ T_dot)
+
+
+def curly_hat(xi):
+    """Adjoint of the algebra in (rho, phi) order, ``ad_xi = [[hat(phi), hat(rho)], [0, hat(phi)]]``:
+    ``[hat(a), hat(b)] = hat(ad_a b)`` and ``Ad_Exp(xi) = expm(ad_xi)``. Barfoot and Furgale (2014)
+    eq. (12) (their curly wedge). (..., 6) -> (..., 6, 6).
+    """
+    xi, rho, phi = _split(xi)
+    A = np.zeros(xi.shape[:-1] + (6, 6))
+    F = so3.hat(phi)
+    A[..., :3, :3] = F
+    A[..., :3, 3:] = so3.hat(rho)
+    A[..., 3:, 3:] = F
+    return A
+
+
+def bch(a, b, order=3):
+    """Baker-Campbell-Hausdorff series ``Log(Exp(a) Exp(b))`` on se(3), truncated after ``order``:
+    ``a + b + 1/2 ad_a b + 1/12 (ad_a ad_a b + ad_b ad_b a)`` (each bracket ``[x, y] = ad_x y``).
+    The dropped terms are of fourth order. ``a``, ``b`` (..., 6), (rho, phi) order.
+    """
+    a = _check.array(a, "a", (6,))
+    b = _check.array(b, "b", (6,))
+    if order not in (1, 2, 3):
+        raise ValueError(f"bch: order must be 1, 2 or 3, got {order!r}")
+
+    def bracket(x, y):
+        return (curly_hat(x) @ y[..., None])[..., 0]
+
+    z = a + b
+    if order >= 2:
+        z = z + 0.5 * bracket(a, b)
+    if order >= 3:
+        z = z + (bracket(a, bracket(a, b)) + bracket(b, bracket(b, a))) / 12.0
+    return z

@@ -568,3 +568,65 @@ def from_cayley(c):
     cc = np.sum(c * c, axis=-1)[..., None, None]
     outer = c[..., :, None] * c[..., None, :]
     return ((1.0 - cc) * _I3 + 2.0 * outer + 2.0 * hat(c)) / (1.0 + cc)
+
+
+# ---------------------------------------------------------------------------------------------
+# Powers, angular velocity, Baker-Campbell-Hausdorff (Part II, chapter "The rotation group")
+
+
+def power(R, t, tol=ROTATION_TOL):
+    """``R^t = Exp(t Log(R))`` for any real ``t`` (negative too): the rotation about the axis of
+    ``R`` by ``t`` times its angle in ``[0, pi]``.
+
+    Gallo (2022) eq. (273) (printed with ``sin |t r|``, right only for ``t >= 0``: the sine is
+    odd, ``Exp(t r) = I + sin(t |r|) n^ + (1 - cos(t |r|)) n^2``). ``t`` broadcasts against the
+    batch shape of ``R``. (..., 3, 3), (...) -> (..., 3, 3).
+    """
+    R = _check.rotation(R, "R", tol)
+    t = _check.array(t, "t", ())
+    return exp(t[..., None] * log(R, tol))
+
+
+def space_angular_velocity(R, R_dot, tol=ROTATION_TOL):
+    """Space (global) angular velocity ``omega^N = vee(R_dot R^T)``; Gallo (2022) eq. (229).
+
+    ``R`` (..., 3, 3) a rotation, ``R_dot`` (..., 3, 3) its time derivative; the product is
+    skew-symmetric for a true derivative, and ``vee`` reads its skew part. -> (..., 3).
+    """
+    R = _check.rotation(R, "R", tol)
+    R_dot = _check.array(R_dot, "R_dot", (3, 3))
+    return vee(R_dot @ np.swapaxes(R, -1, -2))
+
+
+def body_angular_velocity(R, R_dot, tol=ROTATION_TOL):
+    """Body (local) angular velocity ``omega^B = vee(R^T R_dot)``; Gallo (2022) eq. (230).
+
+    ``omega^N = R omega^B`` (eq. 301: the adjoint of SO(3) is R). -> (..., 3).
+    """
+    R = _check.rotation(R, "R", tol)
+    R_dot = _check.array(R_dot, "R_dot", (3, 3))
+    return vee(np.swapaxes(R, -1, -2) @ R_dot)
+
+
+def bch(a, b, order=3):
+    """Baker-Campbell-Hausdorff series ``Log(Exp(a) Exp(b))`` truncated after ``order``:
+
+        order 1: a + b
+        order 2: + 1/2 [a, b]
+        order 3: + 1/12 ([a, [a, b]] + [b, [b, a]])
+
+    with the Lie bracket of so(3) the cross product, ``[a, b] = a x b`` (``[a^, b^] = (a x b)^``).
+    The dropped terms are of fourth order, ``O(|a| + |b|)^4``. ``a``, ``b`` (..., 3) broadcast.
+    Sources: Barfoot and Furgale (2014), Sola et al. (2018); Gallo (2022) uses it implicitly in
+    the Jacobians of §5.12.
+    """
+    a = _check.array(a, "a", (3,))
+    b = _check.array(b, "b", (3,))
+    if order not in (1, 2, 3):
+        raise ValueError(f"bch: order must be 1, 2 or 3, got {order!r}")
+    z = a + b
+    if order >= 2:
+        z = z + 0.5 * np.cross(a, b)
+    if order >= 3:
+        z = z + (np.cross(a, np.cross(a, b)) + np.cross(b, np.cross(b, a))) / 12.0
+    return z
