@@ -263,3 +263,17 @@ def test_axis_segment_and_scene():
     assert len(scene.commands) > 5
     with pytest.raises(ValueError, match="one line"):
         screwaxis.axis_segment(np.tile(l, (2, 1)), np.tile(m, (2, 1)))
+
+
+# -- the free algebra behind the BCH derivation ------------------------------------------------------
+def test_freealg_bch_terms_exact_and_wrong_sign_fails():
+    from lielib.symbolic import freealg as fa
+    series, terms = fa.bch_series(4), fa.bch_commutators(4)
+    for k in range(1, 5):
+        assert fa.add(fa.degree_part(series, k), fa.scale(-1, terms[k - 1])) == {}
+    wrong = fa.scale(-1, terms[1])                       # -[X, Y]/2
+    assert fa.add(fa.degree_part(series, 2), fa.scale(-1, wrong)) != {}
+    X, Y = fa.letter("X"), fa.letter("Y")
+    assert fa.bracket(X, X, 2) == {}
+    with pytest.raises(ValueError, match="degrees"):
+        fa.bch_commutators(5)
