@@ -105,13 +105,16 @@ def to_pose(l, m, theta, d, tol=1e-6):
 
         R = Exp(theta l),  t = p - sin(theta) l x p - cos(theta) p + d l,  p = l x m
 
-    (``t = (I - R) p + d l``: turn about the axis through p, then slide d along it).
+    (``t = (I - R) p + d l``: turn about the axis through p, then slide d along it). Evaluated
+    as ``t = 2 sin^2(theta/2) p + sin(theta) m + d l`` (``l x p = -m``, ``1 - cos = 2 sin^2``):
+    the same numbers without the cancellation of ``p - cos(theta) p`` when theta is small and
+    p (of order 1/theta for a twist with a small rotation) is large.
     """
     l, m, theta, d = _screw_args(l, m, theta, d, tol)
     p = axis_point(l, m)
     R = so3.exp(theta[..., None] * l)
-    s, c = np.sin(theta)[..., None], np.cos(theta)[..., None]
-    t = p - s * np.cross(l, p) - c * p + d[..., None] * l
+    s, h = np.sin(theta)[..., None], np.sin(0.5 * theta)[..., None]
+    t = 2.0 * h * h * p + s * m + d[..., None] * l
     return se3.from_rt(R, t)
 
 

@@ -277,3 +277,14 @@ def test_freealg_bch_terms_exact_and_wrong_sign_fails():
     assert fa.bracket(X, X, 2) == {}
     with pytest.raises(ValueError, match="degrees"):
         fa.bch_commutators(5)
+
+
+def test_to_pose_accurate_at_small_angles_where_391_cancels():
+    v = rng.standard_normal(3)
+    xi = np.r_[rng.standard_normal(3), 1e-9 * v / np.linalg.norm(v)]
+    l, m, theta, d = screw.from_twist(xi)
+    ref = se3.exp(xi)
+    np.testing.assert_allclose(screw.to_pose(l, m, theta, d), ref, atol=1e-14)
+    p = screw.axis_point(l, m)                      # Gallo's (391) evaluated as printed
+    naive = p - np.sin(theta) * np.cross(l, p) - np.cos(theta) * p + d * l
+    assert np.abs(naive - ref[:3, 3]).max() > 1e-10
