@@ -14,6 +14,10 @@ parts:
   - caption: II Lie groups
     chapters:
       - file: book/part2/index
+        sections:
+          - file: book/part2/so3
+          - file: book/part2/se3
+          - file: book/part2/dual-quaternions
   - caption: III Uncertainty
     chapters:
       - file: book/part3/index
