@@ -229,6 +229,23 @@ def calls_of(recorded_question):
     return [(f"{rec.test}/{k}", c) for rec in recorded_question for k, c in enumerate(rec.calls)]
 
 
+def _warm_numba_cache(target):
+    """Copy the grader's compiled lielib formulas to where the sandbox's lielib looks for them.
+
+    Inside the sandbox lielib's own folder is read-only, so lielib keeps its compiled formulas
+    under ``$NUMBA_CACHE_DIR/lielib-<digest of its sources>`` (lielib._compiled); without a copy
+    every sandbox would compile them again. The recording step (trusted) has compiled those the
+    exercises use."""
+    try:
+        from lielib import _compiled
+    except ImportError:  # a lielib without compiled formulas
+        return
+    source = Path(_compiled.CACHE_DIR)
+    if source.is_dir():
+        shutil.copytree(source, target / f"lielib-{_compiled.sources_digest()}",
+                        dirs_exist_ok=True)
+
+
 def run_question(notebook, cells, calls, work, cell_time_limit, timeout):
     """Run ``cells`` code cells of ``notebook`` and ``calls`` [(id, call)] in a fresh sandbox in
     ``work``. Returns (answers {id: {"ok"|"error": ...}}, cell log, problem or None)."""
@@ -238,6 +255,7 @@ def run_question(notebook, cells, calls, work, cell_time_limit, timeout):
     work.mkdir(parents=True)
     for sub in ("home", "ipy", "numba", "tmp"):
         (work / sub).mkdir()
+    _warm_numba_cache(work / "numba")
     shutil.copy(RUNNER, work / "sandbox_runner.py")
     shutil.copy(CHECKING, work / "checking.py")
     shutil.copy(notebook, work / "submission.ipynb")
