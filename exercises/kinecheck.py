@@ -1493,7 +1493,8 @@ question("screw_of", parts=SCREW_PARTS, case=_screw_of_case, reference=_screw_of
              "and theta is measured by the right-hand rule about it": (-u, c, th, -d)})(
                  *_screw_of(T)),
          forbidden=lambda: [so3.log, so3.to_axis_angle, se3.log, _dualquat().to_screw,
-                            _dualquat().log], tol=1e-7)
+                            _dualquat().log]
+         + _library("screw", "from_pose", "from_twist", "axis_point"), tol=1e-7)
 
 question("screw_motion", parts=(Part("", (4, 4)),), case=_screw_case, reference=_screw_motion,
          variants=lambda u, c, theta, d: {
@@ -1502,7 +1503,8 @@ question("screw_motion", parts=(Part("", (4, 4)),), case=_screw_case, reference=
              "the slide d u along the axis is missing": _screw_motion(u, c, theta, 0.0),
              "theta was converted from degrees, but it is already in radians":
                  _screw_motion(u, c, np.radians(theta), d)},
-         forbidden=lambda: [se3.exp, _dualquat().from_screw, _dualquat().exp], tol=1e-10)
+         forbidden=lambda: [se3.exp, _dualquat().from_screw, _dualquat().exp]
+         + _library("screw", "to_pose", "to_twist"), tol=1e-10)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1578,7 +1580,8 @@ question("sclerp", parts=(Part("", (4, 4)),), case=_sclerp_case, reference=_geod
              "the relative motion is taken as T1 T0^-1 but applied on the right of T0":
                  (T0 @ se3.exp(t * se3.log(T1 @ se3.inverse(T0))),)},
          forbidden=lambda: [_dualquat().sclerp, _dualquat().power, se3.interpolate,
-                            so3.slerp], tol=1e-8)
+                            so3.slerp] + _library("se3", "power") + _library("so3", "power"),
+         tol=1e-8)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -2078,7 +2081,7 @@ question("quat_slerp", parts=(Part("", (4,)),), case=_slerp_case, reference=_sle
              "t and 1 - t are swapped: at t = 0 the result must be q0": _slerp_q(q0, q1, 1 - t)},
          forbidden=lambda: [so3.slerp, so3.exp, so3.log, _quat().exp, _quat().log,
                             _quat().to_matrix, _quat().from_matrix]
-         + _library("quaternion", "slerp", "multiply"), tol=1e-8)
+         + _library("quaternion", "slerp", "multiply") + _library("so3", "power"), tol=1e-8)
 
 
 # ---------------------------------------------------------------------------------------------
