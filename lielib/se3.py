@@ -16,44 +16,57 @@ Sources: E. Gallo (2022), sections 6.3-6.4 (homogeneous matrix, exp, log), 6.8 (
 6.11 (adjoint) and 6.13 with eq. (441) and Table 16 (Jacobians, Barfoot's Q matrix) --
 ``seeds/002_16dc2a4a14007e59.txt``.
 
-Speed. ``exp``, ``log``, ``compose`` and ``act`` run block by block on a "structure of arrays"
-copy of the batch (see :mod:`lielib._kernels`), with the SO(3) formulas of :mod:`lielib.so3` on
-columns and the translation parts as cross products (``J v = v + b phi x v + c phi x (phi x v)``
-instead of a matrix product).
+Speed. ``exp``, ``log``, ``compose`` and ``act`` are per-element formulas compiled by numba
+(:mod:`lielib._compiled`) on the SO(3) formulas of :mod:`lielib.so3`; the translation parts
+are ``J v = v + b phi x v + c hat(phi)^2 v`` (:func:`lielib.so3.i_plus_hat_times`), without
+forming the matrix.
 """
 
+import math
 from fractions import Fraction
 from math import factorial
 
 import numpy as np
 
-from . import _check, _kernels, so3
+from . import _check, so3
+from ._compiled import batched, formula
+from .so3 import dot, i_plus_hat, i_plus_hat_times, series
 
 __all__ = [
     "hat", "vee", "exp", "log", "adjoint",
     "jac_right", "jac_left", "jac_right_inv", "jac_left_inv", "q_matrix",
     "compose", "inverse", "act", "from_rt", "to_rt",
-    "plus", "minus", "plus_left", "minus_left", "interpolate", "random",
+    "plus", "minus", "plus_left", "minus_left", "interpolate", "random", "q_coefficients",
 ]
 
 #: Tolerance for arguments that must be poses (rotation block and bottom row).
 POSE_TOL = so3.ROTATION_TOL
-#: Below this angle the coefficients of Q (eq. 441) come from their Taylor series; the
-#: closed forms cancel like theta^4 and need the larger threshold.
+#: Below this angle the last two coefficients of Q (eq. 441) are their Taylor series; their
+#: closed forms cancel like t^4 and need a larger threshold than the SO(3) ones.
 SERIES_BELOW_Q = 2.0
 
-# (t - sin t)/t^3, (t^2 + 2 cos t - 2)/(2 t^4), (2 t - 3 sin t + t cos t)/(2 t^5) as series in
-# t^2 (entire functions; 14 terms truncate below 1e-18 at t = 2).
-_Q1 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 3))) for k in range(14))
-_Q2 = tuple(float(Fraction((-1) ** k, factorial(2 * k + 4))) for k in range(14))
-_Q3 = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in range(14))
+# Taylor coefficients in powers of t^2 (entire functions; 14 terms truncate below 1e-18 at t = 2).
+#: (t^2 + 2 cos t - 2) / (2 t^4) = sum_k (-1)^k t^(2k) / (2k + 4)!
+Q2_SERIES = tuple(float(Fraction((-1) ** k, factorial(2 * k + 4))) for k in range(14))
+#: (2 t - 3 sin t + t cos t) / (2 t^5) = sum_k (-1)^k (k + 1) t^(2k) / (2k + 5)!
+Q3_SERIES = tuple(float(Fraction((-1) ** k * (k + 1), factorial(2 * k + 5))) for k in range(14))
 
 
-def _coefficient(theta, coeffs, closed_form):
-    def closed(t, out):
-        out[...] = closed_form(t)
-        return out
-    return so3._coefficient(theta, coeffs, closed, below=SERIES_BELOW_Q)
+@formula
+def q_coefficients(t):
+    """The coefficients of Barfoot's Q (see :func:`q_matrix`) at the angle ``t``:
+    ``((t - sin t)/t^3, (t^2 + 2 cos t - 2)/(2 t^4), (2 t - 3 sin t + t cos t)/(2 t^5))``, the
+    last two from Q2_SERIES and Q3_SERIES below SERIES_BELOW_Q."""
+    c1 = so3.t_minus_sin_over_t3(t)
+    if t < SERIES_BELOW_Q:
+        return c1, series(Q2_SERIES, t * t), series(Q3_SERIES, t * t)
+    s, c = math.sin(t), math.cos(t)
+    return c1, (t * t + 2.0 * c - 2.0) / (2.0 * t ** 4), (2.0 * t - 3.0 * s + t * c) / (2.0 * t ** 5)
+
+
+@batched("(3)->(3)")
+def _q_coefficients(phi, out):
+    out[0], out[1], out[2] = q_coefficients(math.sqrt(dot(phi, phi)))
 
 
 def _split(xi, name="xi"):
@@ -98,66 +111,34 @@ def exp(xi):
     which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there.
     (..., 6) -> (..., 4, 4).
     """
-    xi = np.asarray(xi, dtype=np.float64)
-    return _kernels.blocked(_exp_block, (xi,), ((6,),), (4, 4),
-                          lambda: _check.array(xi, "xi", (6,)), finite=(0,))
+    return _exp(_check.array(xi, "xi", (6,)))
 
 
-def _exp_block(xi, out, check, ws):
-    X = _kernels.soa(xi, 1, ws)
-    rho, phi = _kernels.cyclic(X[:3], ws), _kernels.cyclic(X[3:], ws)
-    theta2 = _kernels.norm2(phi, ws)
-    a, b = so3._rodrigues_coefficients(theta2, ws)
-    T = ws(4, 4)
-    T[:3, :3] = so3._exp_soa(phi, theta2, ws, (a, b)).reshape(T[:3, :3].shape)
-    c = so3._t_minus_sin_over(np.sqrt(theta2, out=ws()), a, ws)
-    _jl_times(phi, rho, b, c, ws, out=T[:3, 3])
-    T[3] = _E4
-    np.copyto(out, T.transpose(2, 0, 1))
-    return True
-
-
-_E4 = np.array([0.0, 0.0, 0.0, 1.0])[:, None]
-
-
-def _jl_times(phi, v, b, c, ws, out):
-    """``J_l(phi) v = v + b phi x v + c phi x (phi x v)`` on columns (``phi``, ``v`` cyclic,
-    see :func:`lielib._kernels.cyclic`); ``b, c = (1 - cos t)/t^2, (t - sin t)/t^3`` for ``J_l``,
-    ``-1/2, 1/t^2 - cot(t/2)/(2t)`` for its inverse (Gallo 2022, Table 8)."""
-    pv = ws(5)
-    _kernels.cross(phi, v, ws, out=pv[:3])
-    pv[3:] = pv[:2]
-    ppv = _kernels.cross(phi, pv, ws)
-    ppv *= c
-    np.multiply(pv[:3], b, out=out)
-    out += v[:3]
-    out += ppv
-    return out
+@batched("(6)->(4,4)")
+def _exp(xi, T):
+    rho, phi = xi[:3], xi[3:]
+    t = math.sqrt(dot(phi, phi))
+    a, b = so3.rodrigues_coefficients(t)
+    i_plus_hat(a, b, phi, T[:3, :3])                                    # Exp(phi)
+    i_plus_hat_times(b, so3.t_minus_sin_over_t3(t), phi, rho, T[:3, 3])  # J_l(phi) rho
+    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 def log(T, tol=POSE_TOL):
     """``Log(T) = (J_l^-1(phi) t, phi)`` with ``phi = so3.log(R)``, angle in ``[0, pi]``.
 
-    Gallo (2022) eq. (337) solves the linear system of eq. (335); ``J_l^-1`` is its closed-form
-    solution and stays regular at pi. At angle pi the sign of ``phi`` follows
-    :func:`lielib.so3.log` and ``rho`` is consistent with it. (..., 4, 4) -> (..., 6).
+    Gallo (2022) eq. (337) solves the linear system of eq. (335); ``J_l^-1 = I - hat(phi)/2 +
+    (1/t^2 - cot(t/2)/(2t)) hat(phi)^2`` is its closed-form solution and stays regular at pi.
+    At angle pi the sign of ``phi`` follows :func:`lielib.so3.log` and ``rho`` is consistent
+    with it. (..., 4, 4) -> (..., 6).
     """
-    T = np.asarray(T, dtype=np.float64)
+    return _log(_check.pose(T, "T", tol))
 
-    def block(Tb, out, check, ws):
-        S = _check.pose_soa(Tb, ws)
-        if check and not _check.pose_accepts(Tb, S, tol, ws):
-            return False
-        Y = ws(6)
-        phi = ws(5)
-        theta = so3._log_soa(S, ws, out=phi[:3])[1]
-        phi[3:] = phi[:2]
-        _jl_times(phi, S[:, 3], -0.5, so3._inv_cot_coefficient(theta, ws), ws, out=Y[:3])
-        Y[3:] = phi[:3]
-        np.copyto(out, Y.T)
-        return True
 
-    return _kernels.blocked(block, (T,), ((4, 4),), (6,), lambda: _check.pose_exact(T, "T", tol))
+@batched("(4,4)->(6)")
+def _log(T, xi):
+    theta = so3.log_into(T[:3, :3], xi[3:])
+    i_plus_hat_times(-0.5, so3.inv_t2_minus_cot_half_over_2t(theta), xi[3:], T[:3, 3], xi[:3])
 
 
 def adjoint(T, tol=POSE_TOL):
@@ -190,16 +171,12 @@ def q_matrix(xi):
     with ``P = hat(rho)``, ``F = hat(phi)``, ``t = |phi|``; Gallo prints the last two
     coefficients as ``-(1 - t^2/2 - cos t)/t^4`` and
     ``-1/2 [(1 - t^2/2 - cos t)/t^4 - 3 (t - sin t - t^3/6)/t^5]``, the same functions.
-    Series below ``SERIES_BELOW_Q``. (..., 6) -> (..., 3, 3).
+    Coefficients: :func:`q_coefficients`. (..., 6) -> (..., 3, 3).
     """
     xi, rho, phi = _split(xi)
-    theta = np.linalg.norm(phi, axis=-1)
     P, F = so3.hat(rho), so3.hat(phi)
-    c1 = _coefficient(theta, _Q1, lambda t: (t - np.sin(t)) / t ** 3)[..., None, None]
-    c2 = _coefficient(theta, _Q2, lambda t: (t * t + 2.0 * np.cos(t) - 2.0) / (2.0 * t ** 4))
-    c3 = _coefficient(theta, _Q3,
-                      lambda t: (2.0 * t - 3.0 * np.sin(t) + t * np.cos(t)) / (2.0 * t ** 5))
-    c2, c3 = c2[..., None, None], c3[..., None, None]
+    c = _q_coefficients(phi)[..., None, None]
+    c1, c2, c3 = c[..., 0, :, :], c[..., 1, :, :], c[..., 2, :, :]
     FP, PF, FPF = F @ P, P @ F, F @ P @ F
     return (0.5 * P + c1 * (FP + PF + FPF) + c2 * (F @ FP + PF @ F - 3.0 * FPF)
             + c3 * (FPF @ F + F @ FPF))
@@ -253,30 +230,17 @@ def jac_right_inv(xi):
 
 
 def compose(T1, T2, tol=POSE_TOL):
-    """``T1 T2`` (batched matrix product; leading dimensions broadcast)."""
-    T1 = np.asarray(T1, dtype=np.float64)
-    T2 = np.asarray(T2, dtype=np.float64)
+    """``T1 T2 = [[R1 R2, R1 t2 + t1], [0, 1]]`` (leading dimensions broadcast)."""
+    return _compose(_check.pose(T1, "T1", tol), _check.pose(T2, "T2", tol))
 
-    def validate():
-        _check.pose_exact(T1, "T1", tol)
-        _check.pose_exact(T2, "T2", tol)
 
-    def block(A, B, out, check, ws):
-        SA, SB = _check.pose_soa(A, ws), _check.pose_soa(B, ws)
-        if check and not (_check.pose_accepts(A, SA, tol, ws)
-                          and _check.pose_accepts(B, SB, tol, ws)):
-            return False
-        P = ws(4, 4)                               # P[:3] = R_A [R_B | t_B] + [0 | t_A]
-        tmp = ws(3, 4)
-        np.multiply(SA[:3, 0, None], SB[0], out=P[:3])
-        for k in (1, 2):
-            P[:3] += np.multiply(SA[:3, k, None], SB[k], out=tmp)
-        P[:3, 3] += SA[:3, 3]
-        P[3] = _E4
-        np.copyto(out, P.transpose(2, 0, 1))
-        return True
-
-    return _kernels.blocked(block, (T1, T2), ((4, 4), (4, 4)), (4, 4), validate)
+@batched("(4,4),(4,4)->(4,4)")
+def _compose(A, B, T):
+    for i in range(3):
+        for j in range(4):
+            T[i, j] = A[i, 0] * B[0, j] + A[i, 1] * B[1, j] + A[i, 2] * B[2, j]
+        T[i, 3] += A[i, 3]
+    T[3, 0], T[3, 1], T[3, 2], T[3, 3] = 0.0, 0.0, 0.0, 1.0
 
 
 def inverse(T, tol=POSE_TOL):
@@ -292,26 +256,13 @@ def inverse(T, tol=POSE_TOL):
 
 def act(T, p, tol=POSE_TOL):
     """Transform points: ``T . p = R p + t``; ``T`` (..., 4, 4) and ``p`` (..., 3) broadcast."""
-    T = np.asarray(T, dtype=np.float64)
-    p = np.asarray(p, dtype=np.float64)
+    return _act(_check.pose(T, "T", tol), _check.array(p, "p", (3,)))
 
-    def validate():
-        _check.pose_exact(T, "T", tol)
-        _check.array(p, "p", (3,))
 
-    def block(Tb, pb, out, check, ws):
-        S = _check.pose_soa(Tb, ws)
-        if check and not _check.pose_accepts(Tb, S, tol, ws):
-            return False
-        P = pb.T                                   # (3, m) view; each row read once
-        x = np.multiply(S[:3, 0], P[0], out=ws(3))
-        tmp = ws(3)
-        x += np.multiply(S[:3, 1], P[1], out=tmp)
-        x += np.multiply(S[:3, 2], P[2], out=tmp)
-        np.add(x, S[:3, 3], out=out.T)
-        return True
-
-    return _kernels.blocked(block, (T, p), ((4, 4), (3,)), (3,), validate, finite=(1,))
+@batched("(4,4),(3)->(3)")
+def _act(T, p, out):
+    for i in range(3):
+        out[i] = T[i, 0] * p[0] + T[i, 1] * p[1] + T[i, 2] * p[2] + T[i, 3]
 
 
 def from_rt(R, t, tol=POSE_TOL):

@@ -15,27 +15,28 @@ Sources: E. Gallo (2022), sections 5.3 (exp, log), 5.7 (powers, slerp, plus/minu
 slides on Rodrigues' formula, the exponential and Cayley representations and on renormalizing
 a rotation matrix -- ``seeds/001_8e0ee2c104014584.txt``.
 
-Numerics. The Rodrigues coefficients sin(t)/t and (1 - cos t)/t^2 come from the half-angle
-tangent ``tan(t/2)`` (no cancellation at any angle, one vectorized transcendental call); below
-``TINY_ANGLE`` they equal their limits at 0 to double precision. Every coefficient whose closed
-form cancels near ``theta = 0`` is evaluated from its Taylor series below a threshold
-(``SERIES_BELOW`` or ``SERIES_BELOW_Q`` in :mod:`lielib.se3`), on the small angles only, and from
-the closed form above it; the thresholds are chosen so that both sides are accurate to a few ulp.
-``log`` takes the angle from ``atan2(|antisymmetric part|, symmetric part)`` and, when
-``cos(theta) < 0`` (``LOG_AXIS_FROM_SYMMETRIC_BELOW_COS``), the axis from the symmetric part
+Numerics. Every formula is ``I + alpha hat(w) + beta hat(w)^2`` (:func:`i_plus_hat`) with
+coefficients that are functions of the angle ``t = |w|``, each a public function named after
+its closed form (:func:`sin_over_t`, :func:`one_minus_cos_over_t2`, :func:`t_minus_sin_over_t3`,
+:func:`inv_t2_minus_cot_half_over_2t`, :func:`tan_half_over_t`). The Rodrigues coefficients come
+from the half-angle tangent ``tan(t/2)`` (no cancellation at any angle) and equal their limits
+below ``TINY_ANGLE``; a coefficient whose closed form cancels near 0 is its Taylor series below
+``SERIES_BELOW`` (its coefficients are public too: ``*_SERIES``, in powers of ``t^2``). ``log``
+takes the angle from ``atan2`` and, when ``cos(theta) < 0``, the axis from the symmetric part
 ``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
 
-Speed. ``exp``, ``log`` and the rotation checks run block by block on a "structure of arrays"
-copy of the batch (:func:`lielib._kernels.blocked`); the ``_*_soa`` functions below are the
-same formulas on arrays whose batch axis is last, and :mod:`lielib.se3` builds on them.
+Speed. The per-element formulas are compiled by numba (:mod:`lielib._compiled`); the public
+functions validate their arguments in Python and call them on the whole batch.
 """
 
+import math
 from fractions import Fraction
-from math import factorial, isfinite
+from math import factorial
 
 import numpy as np
 
-from . import _check, _kernels
+from . import _check
+from ._compiled import batched, formula
 
 __all__ = [
     "hat", "vee", "exp", "log", "adjoint",
@@ -43,14 +44,17 @@ __all__ = [
     "plus", "minus", "plus_left", "minus_left", "slerp",
     "random", "is_rotation", "renormalize",
     "to_axis_angle", "from_axis_angle", "to_cayley", "from_cayley",
+    "sin_over_t", "one_minus_cos_over_t2", "t_minus_sin_over_t3",
+    "inv_t2_minus_cot_half_over_2t", "tan_half_over_t", "i_plus_hat",
 ]
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for arguments that must be rotations.
 ROTATION_TOL = 1e-6
-#: Below this angle the coefficients (theta-sin)/theta^3 and 1/theta^2 - cot(theta/2)/(2 theta),
-#: whose closed forms cancel, come from their Taylor series (tan(theta/2)/theta in ``to_cayley``,
-#: whose series converges only for theta < pi: below 0.1).
+#: Below this angle (t - sin t)/t^3 and 1/t^2 - cot(t/2)/(2t), whose closed forms cancel,
+#: are their Taylor series (T_MINUS_SIN_OVER_T3_SERIES, INV_T2_MINUS_COT_HALF_OVER_2T_SERIES).
 SERIES_BELOW = 1.0
+#: Below this angle tan(t/2)/t is its series TAN_HALF_OVER_T_SERIES (which converges for t < pi).
+TAN_HALF_SERIES_BELOW = 0.1
 #: ``log`` takes the axis from the symmetric part of R when cos(theta) is below this.
 LOG_AXIS_FROM_SYMMETRIC_BELOW_COS = 0.0
 #: ``to_cayley`` refuses angles within this distance of pi (|c| = tan(theta/2) > ~2e9).
@@ -67,105 +71,109 @@ _B2N = [Fraction(1, 6), Fraction(-1, 30), Fraction(1, 42), Fraction(-1, 30), Fra
         Fraction(-691, 2730), Fraction(7, 6), Fraction(-3617, 510), Fraction(43867, 798),
         Fraction(-174611, 330), Fraction(854513, 138), Fraction(-236364091, 2730)]
 
-
-def _coefficients(term, n):
-    return tuple(float(term(k)) for k in range(n))
-
-
-# Taylor coefficients in powers of theta^2; 12-14 terms leave a truncation error below 1e-18
-# at the thresholds (the cot series converges for theta < 2 pi, the others everywhere).
-# (t - sin t) / t^3:
-_T_MINUS_SIN = _coefficients(lambda k: Fraction((-1) ** k, factorial(2 * k + 3)), 12)
-# 1/t^2 - cot(t/2)/(2t) = sum_{n>=1} (-1)^(n+1) B_2n t^(2n-2) / (2n)!
-_INV_COT = _coefficients(lambda k: (-1) ** k * _B2N[k] / factorial(2 * k + 2), 12)
-# tan(t/2)/t = sum_{n>=1} (-1)^(n-1) 2 (2^2n - 1) B_2n t^(2n-2) / (2n)!  (converges for t < pi)
-_TAN_HALF_OVER = _coefficients(
-    lambda k: (-1) ** k * 2 * (2 ** (2 * k + 2) - 1) * _B2N[k] / factorial(2 * k + 2), 12)
+# Taylor coefficients in powers of t^2; 12 terms leave a truncation error below 1e-18 at the
+# thresholds (the cot series converges for t < 2 pi, the tan series for t < pi).
+#: (t - sin t)/t^3 = sum_k (-1)^k t^(2k) / (2k + 3)!
+T_MINUS_SIN_OVER_T3_SERIES = tuple(float(Fraction((-1) ** k, factorial(2 * k + 3)))
+                                   for k in range(12))
+#: 1/t^2 - cot(t/2)/(2t) = sum_{n>=1} (-1)^(n+1) B_2n t^(2n-2) / (2n)!
+INV_T2_MINUS_COT_HALF_OVER_2T_SERIES = tuple(float((-1) ** k * _B2N[k] / factorial(2 * k + 2))
+                                             for k in range(12))
+#: tan(t/2)/t = sum_{n>=1} (-1)^(n-1) 2 (2^2n - 1) B_2n t^(2n-2) / (2n)!
+TAN_HALF_OVER_T_SERIES = tuple(
+    float((-1) ** k * 2 * (2 ** (2 * k + 2) - 1) * _B2N[k] / factorial(2 * k + 2))
+    for k in range(12))
 
 
-def _series(theta2, coeffs, out=None):
-    """Horner evaluation of sum_k coeffs[k] theta2^k (into ``out`` when given)."""
-    if out is None:
-        out = np.empty_like(theta2)
-    out.fill(coeffs[-1])
-    for c in coeffs[-2::-1]:
-        out *= theta2
-        out += c
-    return out
+# ---------------------------------------------------------------------------------------------
+# The coefficients (scalar functions of the angle t >= 0; the batched formulas call them)
 
 
-def _work(ws, x):
-    # The Work of a block kernel, or fresh arrays shaped like x outside blocks.
-    return _kernels.Fresh(np.shape(x)) if ws is None else ws
+@formula
+def series(coefficients, t2):
+    """``sum_k coefficients[k] t2^k`` by Horner's rule."""
+    s = 0.0
+    for k in range(len(coefficients) - 1, -1, -1):
+        s = s * t2 + coefficients[k]
+    return s
 
 
-def _flags(ws, like):
-    # A boolean work array shaped like `like` (the batch shape of ws).
-    return ws().view(bool).reshape(-1)[:like.size].reshape(like.shape)
+@formula
+def rodrigues_coefficients(t):
+    """``(sin t / t, (1 - cos t) / t^2)`` from ``tau = tan(t/2)``, which cancels nowhere:
+    ``sin t / t = 2 tau / (t (1 + tau^2))`` and ``(1 - cos t) / t^2 = (tau / t) (sin t / t)``;
+    evaluated at ``max(t, TINY_ANGLE)``, below which both equal their limits 1 and 1/2."""
+    t = max(t, TINY_ANGLE)
+    tau = math.tan(0.5 * t)
+    a = 2.0 * tau / (t * (1.0 + tau * tau))
+    return a, tau / t * a
 
 
-def _coefficient(theta, coeffs, closed_form, ws=None, below=SERIES_BELOW):
-    """A coefficient from ``closed_form(t, out)`` (which writes into ``out`` and may overwrite
-    ``t``) for ``theta >= below`` and from its Taylor series ``coeffs`` in ``theta^2`` below.
-
-    The closed form runs on all angles (at ``below`` for the small ones: no 0/0) and the series
-    on the small ones only, so that a batch without small angles pays one comparison for it.
-    """
-    if np.ndim(theta) == 0:
-        return _coefficient(np.reshape(theta, 1), coeffs, closed_form, None, below)[0]
-    ws = _work(ws, theta)
-    t = np.maximum(theta, below, out=ws())
-    out = closed_form(t, ws())
-    small = np.less(theta, below, out=_flags(ws, theta))
-    k = np.count_nonzero(small)
-    if k:
-        t2 = np.compress(small.reshape(-1), theta.reshape(-1), out=t.reshape(-1)[:k])
-        t2 *= t2
-        out[small] = _series(t2, coeffs, out=ws().reshape(-1)[:k])
-    return out
+@formula
+def sin_over_t(t):
+    """``sin(t) / t`` (see :func:`rodrigues_coefficients`)."""
+    return rodrigues_coefficients(t)[0]
 
 
-def _rodrigues_coefficients(theta2, ws=None):
-    """``(sin t / t, (1 - cos t) / t^2)`` at ``t = sqrt(theta2)``, from ``tau = tan(t/2)``:
-    ``sin t / t = 2 tau / (t (1 + tau^2))`` and ``(1 - cos t) / t^2 = (tau / t) (sin t / t)``.
-    """
-    if np.ndim(theta2) == 0:
-        a, b = _rodrigues_coefficients(np.reshape(theta2, 1))
-        return a[0], b[0]
-    ws = _work(ws, theta2)
-    t = np.sqrt(theta2, out=ws())
-    np.maximum(t, TINY_ANGLE, out=t)
-    tau = np.multiply(t, 0.5, out=ws())
-    np.tan(tau, out=tau)
-    k = np.divide(tau, t, out=t)                  # tan(t/2) / t
-    a = np.multiply(tau, tau, out=tau)
-    a += 1.0
-    np.divide(2.0, a, out=a)                      # 2 cos^2(t/2)
-    a *= k                                        # sin t / t
-    return a, np.multiply(k, a, out=k)
+@formula
+def one_minus_cos_over_t2(t):
+    """``(1 - cos t) / t^2`` (see :func:`rodrigues_coefficients`)."""
+    return rodrigues_coefficients(t)[1]
 
 
-def _t_minus_sin_over(theta, sin_over, ws=None):
-    # (t - sin t)/t^3 = (1 - sin(t)/t)/t^2, with sin(t)/t at theta (from _rodrigues_coefficients).
-    def closed(t, out):
-        np.subtract(1.0, sin_over, out=out)
-        out /= np.square(t, out=t)
-        return out
-    return _coefficient(theta, _T_MINUS_SIN, closed, ws)
+@formula
+def t_minus_sin_over_t3(t):
+    """``(t - sin t) / t^3 = (1 - sin(t)/t) / t^2``; T_MINUS_SIN_OVER_T3_SERIES below SERIES_BELOW."""
+    if t < SERIES_BELOW:
+        return series(T_MINUS_SIN_OVER_T3_SERIES, t * t)
+    return (1.0 - sin_over_t(t)) / (t * t)
 
 
-def _inv_cot_coefficient(theta, ws=None):
-    # (1 - (t/2) cot(t/2))/t^2 with cot(t/2) = 1/tan(t/2): accurate up to and at pi, unlike
-    # (1 + cos t)/sin t.
-    def closed(t, out):
-        np.multiply(t, 0.5, out=out)
-        np.tan(out, out=out)
-        np.divide(t, out, out=out)                # t / tan(t/2)
-        np.multiply(out, -0.5, out=out)
-        out += 1.0
-        out /= np.square(t, out=t)
-        return out
-    return _coefficient(theta, _INV_COT, closed, ws)
+@formula
+def inv_t2_minus_cot_half_over_2t(t):
+    """``1/t^2 - cot(t/2)/(2t) = (1 - (t/2) / tan(t/2)) / t^2``, finite up to and at pi (where
+    Gallo's ``(1 + cos t)/(2 t sin t)`` is 0/0); its series below SERIES_BELOW."""
+    if t < SERIES_BELOW:
+        return series(INV_T2_MINUS_COT_HALF_OVER_2T_SERIES, t * t)
+    return (1.0 - 0.5 * t / math.tan(0.5 * t)) / (t * t)
+
+
+@formula
+def tan_half_over_t(t):
+    """``tan(t/2) / t``; TAN_HALF_OVER_T_SERIES below TAN_HALF_SERIES_BELOW (infinite at pi)."""
+    if t < TAN_HALF_SERIES_BELOW:
+        return series(TAN_HALF_OVER_T_SERIES, t * t)
+    return math.tan(0.5 * t) / t
+
+
+@formula
+def dot(u, v):
+    """``u . v`` of 3-vectors."""
+    return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+
+@formula
+def i_plus_hat(alpha, beta, w, M):
+    """``M = I + alpha hat(w) + beta hat(w)^2``, written out with ``hat(w)^2 = w w^T - |w|^2 I``."""
+    x, y, z = w[0], w[1], w[2]
+    M[0, 0] = 1.0 - beta * (y * y + z * z)
+    M[0, 1] = beta * x * y - alpha * z
+    M[0, 2] = beta * x * z + alpha * y
+    M[1, 0] = beta * x * y + alpha * z
+    M[1, 1] = 1.0 - beta * (x * x + z * z)
+    M[1, 2] = beta * y * z - alpha * x
+    M[2, 0] = beta * x * z - alpha * y
+    M[2, 1] = beta * y * z + alpha * x
+    M[2, 2] = 1.0 - beta * (x * x + y * y)
+
+
+@formula
+def i_plus_hat_times(alpha, beta, w, v, out):
+    """``out = (I + alpha hat(w) + beta hat(w)^2) v = v + alpha w x v + beta (w (w . v) - |w|^2 v)``."""
+    wv, ww = dot(w, v), dot(w, w)
+    out[0] = v[0] + alpha * (w[1] * v[2] - w[2] * v[1]) + beta * (w[0] * wv - ww * v[0])
+    out[1] = v[1] + alpha * (w[2] * v[0] - w[0] * v[2]) + beta * (w[1] * wv - ww * v[1])
+    out[2] = v[2] + alpha * (w[0] * v[1] - w[1] * v[0]) + beta * (w[2] * wv - ww * v[2])
 
 
 # ---------------------------------------------------------------------------------------------
@@ -214,40 +222,13 @@ def exp(w):
 
     Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
     """
-    w = np.asarray(w, dtype=np.float64)
-
-    def block(wb, out, check, ws):
-        W = _kernels.soa(wb, 1, ws)
-        theta2 = _kernels.norm2(W, ws)
-        if check and not isfinite(np.add.reduce(theta2)):  # NaN or inf in w (or an overflow)
-            return False
-        np.copyto(out.reshape(-1, 9), _exp_soa(W, theta2, ws).T)
-        return True
-
-    return _kernels.blocked(block, (w,), ((3,),), (3, 3), lambda: _check.array(w, "w", (3,)))
+    return _exp(_check.array(w, "w", (3,)))
 
 
-def _exp_soa(w, theta2, ws, coefficients=None):
-    """Rodrigues' formula on columns: ``w`` (>= 3, m) rotation vectors (rows 0-2), ``theta2``
-    their squared norms -> (9, m) with row ``3 i + j`` holding ``R_ij``.
-
-    Written as ``cos(t) I + ((1 - cos t)/t^2) w w^T + (sin t/t) hat(w)`` (``hat(w)^2 =
-    w w^T - t^2 I``). ``coefficients``: ``_rodrigues_coefficients(theta2)`` when already known.
-    """
-    a, b = _rodrigues_coefficients(theta2, ws) if coefficients is None else coefficients
-    w = w[:3]
-    R = ws(9)
-    bw = np.multiply(b, w, out=ws(3))
-    np.multiply(bw[:, None], w[None, :], out=R.reshape((3, 3) + R.shape[1:]))   # b w_i w_j
-    cos = np.multiply(b, theta2, out=bw[0])
-    np.subtract(1.0, cos, out=cos)
-    R[0::4] += cos
-    aw = np.multiply(a, w, out=bw)                                        # a (x, y, z)
-    R[1:6:4] -= aw[2::-2]                                                 # R01 -= a z, R12 -= a x
-    R[3:8:4] += aw[2::-2]                                                 # R10 += a z, R21 += a x
-    R[2] += aw[1]
-    R[6] -= aw[1]
-    return R
+@batched("(3)->(3,3)")
+def _exp(w, R):
+    a, b = rodrigues_coefficients(math.sqrt(dot(w, w)))
+    i_plus_hat(a, b, w, R)
 
 
 def log(R, tol=ROTATION_TOL):
@@ -266,60 +247,39 @@ def log(R, tol=ROTATION_TOL):
 
     ``R`` must be a rotation within ``tol``. (..., 3, 3) -> (..., 3).
     """
-    R = np.asarray(R, dtype=np.float64)
-
-    def block(Rb, out, check, ws):
-        S = _kernels.soa(Rb, 2, ws, cyclic=0)
-        if check and not _check.rotation_accepts(S, tol, ws):
-            return False
-        _log_soa(S, ws, out=out.T)
-        return True
-
-    return _kernels.blocked(block, (R,), ((3, 3),), (3,),
-                          lambda: _check.rotation_exact(R, "R", tol))
+    return _log(_check.rotation(R, "R", tol))
 
 
-def _log_soa(S, ws, out=None):
-    """:func:`log` on columns: ``S`` (>= 3, >= 3, m) with ``S[i, j] = R_ij`` -> ``(w, theta)``,
-    ``w`` (3, m) (written into ``out`` when given) and the angles ``theta`` (m,)."""
-    a = ws(3)
-    np.subtract(S[2, 1], S[1, 2], out=a[0])
-    np.subtract(S[0, 2], S[2, 0], out=a[1])
-    np.subtract(S[1, 0], S[0, 1], out=a[2])
-    a *= 0.5                                                 # sin(theta) n
-    s = _kernels.norm2(a, ws)
-    np.sqrt(s, out=s)
-    c = np.add(S[0, 0], S[1, 1], out=ws())
-    c += S[2, 2]
-    c -= 1.0
-    c *= 0.5                                                 # cos(theta)
-    theta = np.arctan2(s, c, out=ws())
+@batched("(3,3)->(3)")
+def _log(R, w):
+    log_into(R, w)
 
-    # Symmetric part minus cos(theta) I: (1 - cos theta) n n^T; its column j with the largest
-    # diagonal entry (the first such, as argmax) is (1 - cos theta) n_j n with n_j^2 >= 1/3.
-    sym = np.add(S[:3, :3], S[:3, :3].swapaxes(0, 1), out=ws(3, 3))
-    sym *= 0.5
-    d = sym.reshape((9,) + sym.shape[2:])[0::4]
-    d -= c
-    first = np.greater_equal(d[0], d[1], out=_flags(ws, c))
-    first &= np.greater_equal(d[0], d[2], out=_flags(ws, c))
-    col = ws(3)
-    np.copyto(col, sym[:, 2])
-    np.copyto(col, sym[:, 1], where=np.greater_equal(d[1], d[2], out=_flags(ws, c)))
-    np.copyto(col, sym[:, 0], where=first)
-    # In the cos < 0 branch |col| >= (1 - cos) / sqrt(3) > 0.57; elsewhere only guard 0/0.
-    scale = _kernels.norm2(col, ws)
-    np.sqrt(scale, out=scale)
-    np.maximum(scale, 1e-300, out=scale)
-    np.divide(theta, scale, out=scale)
-    np.negative(scale, out=scale, where=np.less(_kernels.dot(col, a, ws), 0.0, out=_flags(ws, c)))
-    # theta / sin(theta) = theta / |a| for cos >= 0 (no 0/0: theta = 0 where |a| = 0 there).
-    np.maximum(s, 1e-300, out=s)
-    ratio = np.divide(theta, s, out=s)
-    far = np.less(c, LOG_AXIS_FROM_SYMMETRIC_BELOW_COS, out=_flags(ws, c))
-    np.copyto(ratio, scale, where=far)
-    np.copyto(a, col, where=far)
-    return np.multiply(a, ratio, out=ws(3) if out is None else out), theta
+
+@formula
+def log_into(R, w):
+    """Writes ``w = Log(R)`` (see :func:`log`) and returns the angle ``theta``."""
+    a0, a1, a2 = 0.5 * (R[2, 1] - R[1, 2]), 0.5 * (R[0, 2] - R[2, 0]), 0.5 * (R[1, 0] - R[0, 1])
+    s = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)                # sin(theta)
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)             # cos(theta)
+    theta = math.atan2(s, c)
+    if c >= LOG_AXIS_FROM_SYMMETRIC_BELOW_COS:
+        k = theta / max(s, 1e-300)                             # theta = 0 where s = 0 here
+        w[0], w[1], w[2] = k * a0, k * a1, k * a2
+        return theta
+    # Column j of (R + R^T)/2 - cos(theta) I = (1 - cos theta) n n^T with the largest diagonal
+    # entry (the first such) is (1 - cos theta) n_j n, n_j^2 >= 1/3: far from 0.
+    j = 0
+    if R[1, 1] > R[j, j]:
+        j = 1
+    if R[2, 2] > R[j, j]:
+        j = 2
+    for i in range(3):
+        w[i] = 0.5 * (R[i, j] + R[j, i]) - (c if i == j else 0.0)
+    k = theta / math.sqrt(dot(w, w))
+    if w[0] * a0 + w[1] * a1 + w[2] * a2 < 0.0:
+        k = -k
+    w[0], w[1], w[2] = k * w[0], k * w[1], k * w[2]
+    return theta
 
 
 def adjoint(R, tol=ROTATION_TOL):
@@ -340,7 +300,7 @@ def jac_right(w):
     ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw)``; ``J_r(w) = J_l(-w) = J_l(w)^T``.
     Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
     """
-    return _jac(w, -1.0)
+    return _jac(_check.array(w, "w", (3,)), -1.0)
 
 
 def jac_left(w):
@@ -349,7 +309,13 @@ def jac_left(w):
     ``Exp(w + dw) ~ Exp(J_l(w) dw) Exp(w)``; also the ``V`` of the SE(3) exponential.
     Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
     """
-    return _jac(w, 1.0)
+    return _jac(_check.array(w, "w", (3,)), 1.0)
+
+
+@batched("(3),()->(3,3)")
+def _jac(w, side, J):
+    t = math.sqrt(dot(w, w))
+    i_plus_hat(side * one_minus_cos_over_t2(t), t_minus_sin_over_t3(t), w, J)
 
 
 def jac_right_inv(w):
@@ -358,7 +324,7 @@ def jac_right_inv(w):
     Gallo (2022) Table 8 prints the coefficient as ``1/t^2 - (1 + cos t)/(2 t sin t)``, equal
     but 0/0 at pi; ``cot(t/2)`` is finite there. Singular at t = 2 pi. (..., 3) -> (..., 3, 3).
     """
-    return _jac_inv(w, 1.0)
+    return _jac_inv(_check.array(w, "w", (3,)), 1.0)
 
 
 def jac_left_inv(w):
@@ -366,24 +332,12 @@ def jac_left_inv(w):
 
     Gallo (2022) Table 8 (coefficient rewritten with cot, see :func:`jac_right_inv`).
     """
-    return _jac_inv(w, -1.0)
+    return _jac_inv(_check.array(w, "w", (3,)), -1.0)
 
 
-def _jac(w, side):
-    w = _check.array(w, "w", (3,))
-    theta2 = np.einsum("...i,...i->...", w, w)
-    W = hat(w)
-    a, b = _rodrigues_coefficients(theta2)
-    c = _t_minus_sin_over(np.sqrt(theta2), a)[..., None, None]
-    return _I3 + side * b[..., None, None] * W + c * (W @ W)
-
-
-def _jac_inv(w, side):
-    w = _check.array(w, "w", (3,))
-    theta = np.linalg.norm(w, axis=-1)
-    W = hat(w)
-    d = _inv_cot_coefficient(theta)[..., None, None]
-    return _I3 + side * 0.5 * W + d * (W @ W)
+@batched("(3),()->(3,3)")
+def _jac_inv(w, side, J):
+    i_plus_hat(0.5 * side, inv_t2_minus_cot_half_over_2t(math.sqrt(dot(w, w))), w, J)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -553,9 +507,13 @@ def to_cayley(R, tol=ROTATION_TOL, pi_tol=CAYLEY_PI_TOL):
         raise ValueError(
             f"R has a rotation angle within {pi_tol:g} of pi (max angle {np.max(theta):.17g}; "
             f"shape {np.shape(R)}): its Cayley vector tan(theta/2) n is infinite")
-    k = _coefficient(theta, _TAN_HALF_OVER, lambda t, out: np.divide(np.tan(0.5 * t), t, out=out),
-                     below=0.1)
-    return k[..., None] * w
+    return _cayley(w)
+
+
+@batched("(3)->(3)")
+def _cayley(w, c):
+    k = tan_half_over_t(math.sqrt(dot(w, w)))
+    c[0], c[1], c[2] = k * w[0], k * w[1], k * w[2]
 
 
 def from_cayley(c):

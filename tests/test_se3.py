@@ -331,3 +331,19 @@ BAD_POSE[3, 0] = 0.5
 def test_bad_input_raises(func, args, match):
     with pytest.raises(ValueError, match=match):
         func(*args)
+
+
+# The documented Q coefficients against their closed forms in 80 digits, on both sides of
+# SERIES_BELOW_Q (their closed forms cancel like t^4: evaluated below it they lose ~eps/t^4).
+Q_CLOSED = [lambda t: (t - mp.sin(t)) / t ** 3,
+            lambda t: (t ** 2 + 2 * mp.cos(t) - 2) / (2 * t ** 4),
+            lambda t: (2 * t - 3 * mp.sin(t) + t * mp.cos(t)) / (2 * t ** 5)]
+
+
+@pytest.mark.parametrize("t", [1e-9, 1e-5, 1e-3, 0.1, 0.3, 0.5, 1.0, 1.5, 1.999, 2.0, 2.001, 3.0,
+                               np.pi - 1e-6, np.pi])
+def test_q_coefficients_against_mpmath(t):
+    with mp.workdps(80):        # the closed forms cancel 36 digits at t = 1e-9
+        ref = [float(f(mp.mpf(t))) for f in Q_CLOSED]
+    # 5e-15 relative, the book's accuracy standard for the core's coefficients.
+    np.testing.assert_allclose(se3.q_coefficients(t), ref, rtol=5e-15, atol=0)

@@ -369,3 +369,56 @@ def test_renormalize(rng):
 def test_bad_input_raises(func, args, match):
     with pytest.raises(ValueError, match=match):
         func(*args)
+
+
+# ---------------------------------------------------------------------------------------------
+# The documented coefficients, each against its closed form in 40-digit arithmetic, on both
+# sides of every threshold where lielib switches between a series and a closed form. A closed
+# form that cancels (1 - sin(t)/t, 1 - (t/2) cot(t/2)) loses about eps / t^2 relative, 1e-12 at
+# t = 1e-2, so evaluating it below its documented threshold fails this test.
+
+COEFFICIENTS = {
+    "sin_over_t": lambda t: mp.sin(t) / t,
+    "one_minus_cos_over_t2": lambda t: (1 - mp.cos(t)) / t ** 2,
+    "t_minus_sin_over_t3": lambda t: (t - mp.sin(t)) / t ** 3,
+    "inv_t2_minus_cot_half_over_2t": lambda t: 1 / t ** 2 - mp.cot(t / 2) / (2 * t),
+    "tan_half_over_t": lambda t: mp.tan(t / 2) / t,
+}
+COEFFICIENT_ANGLES = sorted({1e-9, 1e-5, 1e-3, 0.999e-3, 1.001e-3, 1e-2, 0.05, 0.0999, 0.1001,
+                             0.3, 0.5, 0.999, 1.0, 1.001, 2.0, np.pi - 1e-6, np.pi - 1e-9})
+
+
+@pytest.mark.parametrize("name", sorted(COEFFICIENTS))
+def test_coefficients_against_mpmath(name):
+    f = getattr(so3, name)
+    for t in COEFFICIENT_ANGLES:
+        if name == "tan_half_over_t" and t > 3:      # infinite at pi: conditioned like 1/(pi - t)
+            continue
+        with mp.workdps(40):
+            ref = float(COEFFICIENTS[name](mp.mpf(t)))
+        # The book's accuracy standard, 5e-15 relative; the closed forms above the thresholds
+        # reach ~7 ulp (1 - (t/2) cot(t/2) at t = 1 cancels by a factor 12).
+        assert abs(f(t) - ref) <= 5e-15 * abs(ref), (name, t, f(t), ref)
+
+
+@pytest.mark.parametrize("name", sorted(COEFFICIENTS))
+def test_coefficients_at_zero_are_their_limits(name):
+    limits = {"sin_over_t": 1.0, "one_minus_cos_over_t2": 0.5, "t_minus_sin_over_t3": 1 / 6,
+              "inv_t2_minus_cot_half_over_2t": 1 / 12, "tan_half_over_t": 0.5}
+    assert abs(getattr(so3, name)(0.0) - limits[name]) <= np.finfo(float).eps * limits[name]
+
+
+@pytest.mark.parametrize("series, threshold, closed", [
+    (so3.T_MINUS_SIN_OVER_T3_SERIES, so3.SERIES_BELOW, COEFFICIENTS["t_minus_sin_over_t3"]),
+    (so3.INV_T2_MINUS_COT_HALF_OVER_2T_SERIES, so3.SERIES_BELOW,
+     COEFFICIENTS["inv_t2_minus_cot_half_over_2t"]),
+    (so3.TAN_HALF_OVER_T_SERIES, so3.TAN_HALF_SERIES_BELOW, COEFFICIENTS["tan_half_over_t"]),
+])
+def test_series_are_exact_to_rounding_at_their_threshold(series, threshold, closed):
+    # The truncated series at the threshold (where its truncation error is largest) against the
+    # closed form: the public coefficients are the Taylor coefficients (each rounded to double),
+    # summed far enough that truncation and their rounding stay below half an ulp.
+    with mp.workdps(40):
+        t = mp.mpf(threshold)
+        partial = sum(mp.mpf(c) * t ** (2 * k) for k, c in enumerate(series))
+        assert abs(partial / closed(t) - 1) < np.finfo(float).eps / 2

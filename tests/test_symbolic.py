@@ -235,18 +235,18 @@ def test_first_order_rejects_a_wrong_first_order_term():
 
 
 def test_series_against_lielib_coefficients():
-    ver = check.series(F, sp.tan(t / 2) / t, t, so3._TAN_HALF_OVER, threshold=0.1)
+    ver = check.series(F, sp.tan(t / 2) / t, t, so3.TAN_HALF_OVER_T_SERIES, threshold=0.1)
     assert ver.passed and ver.details["first_omitted_term"] < 1e-30
     exact = [Fraction((-1) ** k, math.factorial(2 * k + 1)) for k in range(6)]
     check.series(F, sp.sin(t) / t, t, exact)
 
 
 def test_series_rejects_a_wrong_coefficient_and_an_early_cut():
-    wrong = list(so3._TAN_HALF_OVER)
+    wrong = list(so3.TAN_HALF_OVER_T_SERIES)
     wrong[2] = -wrong[2]
     with pytest.raises(CheckFailed):
         check.series(F, sp.tan(t / 2) / t, t, wrong)
-    one_ulp_off = list(so3._TAN_HALF_OVER)
+    one_ulp_off = list(so3.TAN_HALF_OVER_T_SERIES)
     one_ulp_off[1] = np.nextafter(np.nextafter(one_ulp_off[1], 1.0), 1.0)
     with pytest.raises(CheckFailed):
         check.series(F, sp.tan(t / 2) / t, t, one_ulp_off)

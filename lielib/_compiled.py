@@ -1,0 +1,144 @@
+"""Compiled formulas: how the numeric core of lielib runs at C speed and still reads as the book.
+
+A formula is written once, for one element, in plain Python on scalars and small arrays
+(``w[0]``, ``R[i, j] = ...``), and numba compiles it:
+
+* :func:`formula` compiles a per-element function (numba ``njit``). It is callable from Python
+  on scalars (the coefficients ``so3.sin_over_t(t)`` ...) and from other formulas, which
+  inline it;
+* :func:`batched` turns a per-element function ``f(*inputs, out)`` into a function of batches:
+  a numpy generalized ufunc over the leading dimensions (they broadcast), compiled on its first
+  call, returning a new array ``batch + out_shape``. Arguments must already be float64 arrays
+  of the right trailing shapes: validation happens in Python before (see :mod:`lielib._check`).
+
+Cache. numba stores compiled code on disk (``cache=True``) and keys it on the mtime and size of
+the function's own source file only. A formula of se3.py inlines coefficients of so3.py, so an
+edit of so3.py alone would leave se3's kernels stale. The cache therefore lives in a directory
+named after a digest of the sources of every lielib module that uses this one
+(:data:`CACHE_DIR`): any edit of them selects a fresh directory and everything recompiles. The
+directory is ``lielib/__pycache__/numba-<digest>`` when the package directory is writable
+(older digests there are removed), otherwise ``$NUMBA_CACHE_DIR/lielib-<digest>`` when that is
+set, otherwise under the system's temporary directory.
+"""
+
+import hashlib
+import os
+import re
+import shutil
+import tempfile
+from pathlib import Path
+
+import numba
+import numpy as np
+from numba.core import config
+
+_PACKAGE = Path(__file__).resolve().parent
+#: numba options of every compiled formula: IEEE division (no ZeroDivisionError checks).
+OPTIONS = dict(error_model="numpy", cache=True)
+
+
+def sources_digest():
+    """Digest of the sources of the lielib modules that compile formulas (and of this one)."""
+    h = hashlib.sha256()
+    for path in sorted(_PACKAGE.glob("*.py")):
+        text = path.read_bytes()
+        if path.name == "_compiled.py" or b"_compiled" in text:
+            h.update(path.name.encode() + b"\0" + text)
+    return h.hexdigest()[:16]
+
+
+def _writable(directory):
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=directory):
+            return True
+    except OSError:
+        return False
+
+
+def _cache_dir():
+    digest = sources_digest()
+    local = _PACKAGE / "__pycache__"
+    if _writable(local / f"numba-{digest}"):
+        for old in local.glob("numba-*"):
+            if old.name != f"numba-{digest}":
+                shutil.rmtree(old, ignore_errors=True)
+        return local / f"numba-{digest}"
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(
+        tempfile.gettempdir(), f"lielib-numba-{os.getuid() if hasattr(os, 'getuid') else 0}")
+    return Path(base) / f"lielib-{digest}"
+
+
+#: Where the compiled formulas of this version of the sources are stored.
+CACHE_DIR = _cache_dir()
+
+
+class _CacheHere:
+    # numba picks the cache directory of a function when it is decorated, from
+    # config.CACHE_DIR (NUMBA_CACHE_DIR); point it at CACHE_DIR for lielib's functions only.
+    def __enter__(self):
+        self.saved = config.CACHE_DIR
+        config.CACHE_DIR = str(CACHE_DIR)
+
+    def __exit__(self, *exc):
+        config.CACHE_DIR = self.saved
+
+
+def formula(f):
+    """``f`` compiled by numba (``njit``) for scalars and small arrays, cached in CACHE_DIR."""
+    with _CacheHere():
+        return numba.njit(**OPTIONS)(f)
+
+
+def _layout(text):
+    # "(3),(4, 4)->(3)" -> [(3,), (4, 4)], (3,)
+    def cores(s):
+        return [tuple(int(d) for d in c.split(",") if d) for c in re.findall(r"\(([^)]*)\)", s)]
+    ins, outs = text.replace(" ", "").split("->")
+    (out,) = cores(outs)
+    return cores(ins), out
+
+
+def batched(layout):
+    """Decorator: the per-element ``f(*inputs, out)`` as a function of batches (see module doc).
+
+    ``layout`` gives the trailing shape of each input and of the output, e.g. ``"(3)->(3,3)"``
+    or ``"(4,4),(3)->(3)"``; ``()`` is a scalar input. The output has at least one dimension.
+    """
+    return lambda f: Batched(f, layout)
+
+
+class Batched:
+    """A per-element function and its gufunc, compiled on the first call (see :func:`batched`)."""
+
+    def __init__(self, f, layout):
+        self.f, self.layout = f, layout
+        self.cores, self.out = _layout(layout)
+        self.gufunc = None
+        self.__doc__, self.__name__ = f.__doc__, f.__name__
+
+    def _compile(self):
+        # numba names core dimensions; equal sizes share a name, so numba checks nothing that
+        # the Python validation has not checked already. The output is the last argument,
+        # declared writable, since numba's signatures cannot state an output size of their own.
+        name = lambda core: "(" + ",".join(f"n{d}" for d in core) + ")"
+        array = lambda core: "float64" + (f"[{', '.join(':' * len(core))}]" if core else "")
+        types = [array(c) for c in self.cores] + [array(self.out)]
+        layout = ",".join(name(c) for c in self.cores + [self.out])
+        with _CacheHere():
+            self.gufunc = numba.guvectorize(
+                [f"void({', '.join(types)})"], layout, writable_args=(len(self.cores),),
+                cache=True)(self.f)
+
+    def batch(self, *arrays):
+        """The broadcast batch shape of ``arrays`` (leading dimensions before the cores)."""
+        return np.broadcast_shapes(*(np.shape(a)[:np.ndim(a) - len(c)]
+                                     for a, c in zip(arrays, self.cores)))
+
+    def __call__(self, *arrays):
+        out = np.empty(self.batch(*arrays) + self.out)
+        if out.size:
+            if self.gufunc is None:
+                self._compile()
+            self.gufunc(*arrays, out)
+        return out
