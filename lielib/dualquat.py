@@ -22,6 +22,8 @@ import numpy as np
 
 from . import _check
 from . import quaternion as _quat
+from ._compiled import batched
+from .quaternion import hamilton
 from .dual import Dual
 from . import dual as _dual
 
@@ -146,10 +148,16 @@ def multiply(a, b):
     Gallo eq. (347); for poses it is composition, ``multiply(from_matrix(A), from_matrix(B)) =
     from_matrix(A @ B)`` up to sign (Gallo eq. (366)). Any dual quaternions, not only unit ones.
     """
-    a, b = _dq(a, "a"), _dq(b, "b")
-    ar, ad = _parts(a)
-    br, bd = _parts(b)
-    return _join(_quat.multiply(ar, br), _quat.multiply(ar, bd) + _quat.multiply(ad, br))
+    return _multiply(_dq(a, "a"), _dq(b, "b"))
+
+
+@batched("(8),(8)->(8)")
+def _multiply(a, b, ab):
+    ar, ad, br, bd = a[:4], a[4:], b[:4], b[4:]
+    ab[0], ab[1], ab[2], ab[3] = hamilton(ar, br)
+    w1, x1, y1, z1 = hamilton(ar, bd)
+    w2, x2, y2, z2 = hamilton(ad, br)
+    ab[4], ab[5], ab[6], ab[7] = w1 + w2, x1 + x2, y1 + y2, z1 + z2
 
 
 def conjugate_quaternion(dq):

@@ -12,23 +12,34 @@ Eqs. 260-264: the "half rotation vector" ``h = r/2``). The rotation vector ``r``
 Batched: leading dimensions broadcast, the trailing ``(4,)`` is the quaternion.
 """
 
+import math
+
 import numpy as np
 
-from lielib import _check, _kernels
+from . import _check, so3
+from ._compiled import batched, formula
+from .so3 import dot
 
 __all__ = [
     "multiply", "conjugate", "norm", "normalize", "inverse", "canonical",
     "to_matrix", "from_matrix", "exp", "log", "rotate", "left_matrix", "right_matrix",
-    "from_scalar_last", "to_scalar_last", "from_axis_angle",
+    "from_scalar_last", "to_scalar_last", "from_axis_angle", "hamilton",
 ]
-
-# Below this |v| (or |q_v|) the closed forms are replaced by their Taylor series: the series'
-# first omitted term is below 1e-21 there, and it removes the 0/0 at the identity.
-_SMALL = 1e-3
 
 
 def _parts(q):
     return q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+
+
+@formula
+def hamilton(p, q):
+    """The Hamilton product ``p q`` of two (w, x, y, z) quaternions, as a tuple of 4 numbers."""
+    pw, px, py, pz = p[0], p[1], p[2], p[3]
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    return (pw * qw - px * qx - py * qy - pz * qz,
+            pw * qx + px * qw + py * qz - pz * qy,
+            pw * qy - px * qz + py * qw + pz * qx,
+            pw * qz + px * qy - py * qx + pz * qw)
 
 
 def multiply(p, q):
@@ -37,16 +48,12 @@ def multiply(p, q):
     ``(p q)_w = p_w q_w - p_v . q_v``, ``(p q)_v = p_w q_v + q_w p_v + p_v x q_v``;
     ``i j = k``, ``j k = i``, ``k i = j``, ``i^2 = j^2 = k^2 = ijk = -1``.
     """
-    p = _check.array(p, "p", (4,))
-    q = _check.array(q, "q", (4,))
-    pw, px, py, pz = _parts(p)
-    qw, qx, qy, qz = _parts(q)
-    return np.stack([
-        pw * qw - px * qx - py * qy - pz * qz,
-        pw * qx + px * qw + py * qz - pz * qy,
-        pw * qy - px * qz + py * qw + pz * qx,
-        pw * qz + px * qy - py * qx + pz * qw,
-    ], axis=-1)
+    return _multiply(_check.array(p, "p", (4,)), _check.array(q, "q", (4,)))
+
+
+@batched("(4),(4)->(4)")
+def _multiply(p, q, pq):
+    pq[0], pq[1], pq[2], pq[3] = hamilton(p, q)
 
 
 def conjugate(q):
@@ -90,124 +97,120 @@ def canonical(q):
     return np.where(lead < 0.0, -q, q)
 
 
-def _unit(q, name="q"):
-    # Rescaling after the tolerance check keeps the output orthonormal to rounding even for a
-    # quaternion that is unit only to 1e-6 (e.g. read from a file with few digits).
-    q = _check.unit(q, name, 4)
-    return q / np.linalg.norm(q, axis=-1, keepdims=True)
-
-
 def to_matrix(q):
     """Rotation matrix of a unit quaternion, ``R v = q v q*`` (Gallo 2022, Eq. 250).
 
-    ``R = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]_x`` with ``u = (x, y, z)``.
+    ``R = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]_x`` with ``u = (x, y, z)``, written with
+    ``w^2 + |u|^2 = |q|^2`` as ``I + (2 / |q|^2) (w [u]_x + [u]_x^2)``, which keeps the matrix
+    orthonormal to rounding for a quaternion that is unit only to 1e-6 (read from a file).
     """
-    w, x, y, z = _parts(_unit(q))
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
-    ], axis=-2)
+    return _to_matrix(_check.unit(q, "q", 4))
+
+
+@batched("(4)->(3,3)")
+def _to_matrix(q, R):
+    s = 2.0 / (q[0] * q[0] + dot(q[1:], q[1:]))
+    so3.i_plus_hat(s * q[0], s, q[1:], R)
 
 
 def from_matrix(R):
-    """Unit quaternion of a rotation matrix by Shepperd's method, canonical sign ``w >= 0``.
+    """Unit quaternion of a rotation matrix by Shepperd's method, canonical sign (see
+    :func:`canonical`).
 
     From ``4 w^2 = 1 + tr R`` and ``4 x^2 = 1 + 2 R_00 - tr R`` (same for y, z) take the largest
     of the four, then the others from the off-diagonal sums and differences, e.g.
     ``4 w x = R_21 - R_12``, ``4 x y = R_01 + R_10`` (Shepperd 1978, J. Guid. Control 1(3)).
     Dividing by the largest component keeps the result accurate near angle pi, where w -> 0.
     """
-    R = _check.rotation(R, "R")
-    r = R.reshape(R.shape[:-2] + (9,))
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = (r[..., i] for i in range(9))
-    tr = r00 + r11 + r22
-    # Row k is 4 q_k q, the candidate obtained by dividing through by component k.
-    cand = np.stack([
-        np.stack([1 + tr, r21 - r12, r02 - r20, r10 - r01], axis=-1),
-        np.stack([r21 - r12, 1 + 2 * r00 - tr, r01 + r10, r02 + r20], axis=-1),
-        np.stack([r02 - r20, r01 + r10, 1 + 2 * r11 - tr, r12 + r21], axis=-1),
-        np.stack([r10 - r01, r02 + r20, r12 + r21, 1 + 2 * r22 - tr], axis=-1),
-    ], axis=-2)
-    k = np.argmax(np.stack([tr, r00, r11, r22], axis=-1), axis=-1)
-    q = np.take_along_axis(cand, k[..., None, None], axis=-2)[..., 0, :]
-    return canonical(q / np.linalg.norm(q, axis=-1, keepdims=True))
+    return _from_matrix(_check.rotation(R, "R"))
+
+
+@batched("(3,3)->(4)")
+def _from_matrix(R, q):
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    k = 0                                   # 4 q_k q: the candidate of the largest component
+    for i in range(3):
+        if R[i, i] > (tr if k == 0 else R[k - 1, k - 1]):
+            k = i + 1
+    if k == 0:
+        q[0], q[1], q[2], q[3] = 1 + tr, R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    elif k == 1:
+        q[0], q[1], q[2], q[3] = R[2, 1] - R[1, 2], 1 + 2 * R[0, 0] - tr, R[0, 1] + R[1, 0], \
+            R[0, 2] + R[2, 0]
+    elif k == 2:
+        q[0], q[1], q[2], q[3] = R[0, 2] - R[2, 0], R[0, 1] + R[1, 0], 1 + 2 * R[1, 1] - tr, \
+            R[1, 2] + R[2, 1]
+    else:
+        q[0], q[1], q[2], q[3] = R[1, 0] - R[0, 1], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1], \
+            1 + 2 * R[2, 2] - tr
+    n = math.sqrt(q[0] * q[0] + dot(q[1:], q[1:]))
+    lead = 0
+    while lead < 3 and q[lead] == 0.0:
+        lead += 1
+    if q[lead] < 0.0:
+        n = -n
+    for i in range(4):
+        q[i] /= n
 
 
 def exp(v):
-    """Quaternion exponential of the pure quaternion ``(0, v)``: ``(cos|v|, sin|v| v/|v|)``.
+    """Quaternion exponential of the pure quaternion ``(0, v)``: ``(cos|v|, (sin|v|/|v|) v)``.
 
     ``v`` has shape ``(..., 3)``; the result rotates by the angle ``2|v|`` about ``v/|v|``
     (Gallo 2022, Eqs. 249, 264). ``exp(r / 2)`` is the quaternion of the rotation vector ``r``.
-    Below |v| = 1e-3, ``sin|v|/|v| = 1 - |v|^2/6 + |v|^4/120``.
+    ``sin|v|/|v|`` is :func:`lielib.so3.sin_over_t`, accurate at and near 0.
     """
-    v = _check.array(v, "v", (3,))
-    t = np.linalg.norm(v, axis=-1)
-    t2 = t * t
-    small = t < _SMALL
-    safe = np.where(small, 1.0, t)
-    sinc = np.where(small, 1.0 - t2 / 6.0 + t2 * t2 / 120.0, np.sin(safe) / safe)
-    return np.concatenate([np.cos(t)[..., None], sinc[..., None] * v], axis=-1)
+    return _exp(_check.array(v, "v", (3,)))
+
+
+@batched("(3)->(4)")
+def _exp(v, q):
+    t = math.sqrt(dot(v, v))
+    k = so3.sin_over_t(t)
+    q[0], q[1], q[2], q[3] = math.cos(t), k * v[0], k * v[1], k * v[2]
 
 
 def log(q):
     """Logarithm of a unit quaternion: ``v`` with ``exp(v) == q``, ``|v| = atan2(|q_v|, w)``.
 
-    ``v = atan2(|q_v|, w) q_v / |q_v|``, so ``|v|`` lies in [0, pi] and ``2 v`` is the rotation
-    vector (Gallo 2022, Eqs. 265-266, with atan2 so that w < 0 maps to ``|v| > pi/2``).
-    Apply ``canonical`` first for a rotation angle ``2|v| <= pi``. For ``q = -1`` the direction is
-    undefined; ``(pi, 0, 0)`` is returned. Near the identity,
-    ``atan(s/w)/s = (1 - t^2/3 + t^4/5) / w`` with ``s = |q_v|``, ``t = s / w``.
+    ``v = (atan2(|q_v|, w) / |q_v|) q_v``, so ``|v|`` lies in [0, pi] and ``2 v`` is the rotation
+    vector (Gallo 2022, Eqs. 265-266, with atan2 so that w < 0 maps to ``|v| > pi/2``). atan2 is
+    accurate to rounding for small ``|q_v|``, so the ratio needs no series; at ``q_v = 0`` it is
+    its limit ``1 / w``. Apply ``canonical`` first for a rotation angle ``2|v| <= pi``. For
+    ``q = -1`` the direction is undefined; ``(pi, 0, 0)`` is returned. ``q`` is divided by its
+    norm first (it must be unit within 1e-6).
     """
-    q = _unit(q)
-    w, u = q[..., 0], q[..., 1:]
-    s = np.linalg.norm(u, axis=-1)
-    near_id = (s < _SMALL) & (w > 0.0)
-    near_minus_one = s == 0.0  # only w < 0 is left once near_id is taken
-    safe_s = np.where(near_id | near_minus_one, 1.0, s)
-    safe_w = np.where(near_id, w, 1.0)
-    t2 = (s / safe_w) ** 2
-    ratio = np.where(near_id, (1.0 - t2 / 3.0 + t2 * t2 / 5.0) / safe_w,
-                     np.arctan2(s, w) / safe_s)
-    v = ratio[..., None] * u
-    return np.where((near_minus_one & ~near_id)[..., None], np.array([np.pi, 0.0, 0.0]), v)
+    return _log(_check.unit(q, "q", 4))
+
+
+@batched("(4)->(3)")
+def _log(q, v):
+    n = math.sqrt(q[0] * q[0] + dot(q[1:], q[1:]))
+    w, s = q[0] / n, math.sqrt(dot(q[1:], q[1:])) / n
+    if s > 0.0:
+        k = math.atan2(s, w) / (s * n)
+    elif w > 0.0:
+        k = 1.0 / (w * n)
+    else:
+        v[0], v[1], v[2] = math.pi, 0.0, 0.0
+        return
+    v[0], v[1], v[2] = k * q[1], k * q[2], k * q[3]
 
 
 def rotate(q, v):
     """Rotate ``v`` (..., 3) by the unit quaternion ``q``: the vector part of ``q (0, v) q*``.
 
-    Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250); the
-    last two terms are divided by ``|q|^2``, which makes ``q`` unit to rounding.
+    Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250), i.e.
+    ``(I + 2 w [u]_x + 2 [u]_x^2) v``; the factor 2 is ``2 / |q|^2``, which makes ``q`` unit to
+    rounding.
     """
-    q = np.asarray(q, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-
-    def validate():
-        _unit(q)
-        _check.array(v, "v", (3,))
-
-    return _kernels.blocked(_rotate_block, (q, v), ((4,), (3,)), (3,), validate, finite=(1,))
+    return _rotate(_check.unit(q, "q", 4), _check.array(v, "v", (3,)))
 
 
-def _rotate_block(q, v, out, check, ws):
-    Q = _kernels.soa(q, 1, ws, cyclic=1)        # rows w, x, y, z, x, y: u = Q[1:6] is cyclic
-    V = _kernels.soa(v, 1, ws, cyclic=0)
-    sq = np.multiply(Q[:4], Q[:4], out=ws(4))
-    n2 = np.add(sq[0], sq[1], out=sq[0])
-    n2 += sq[2]
-    n2 += sq[3]                               # |q|^2
-    if check:
-        lo, hi = _check.unit_bounds()
-        if not (n2.min() >= lo and n2.max() <= hi):    # not unit, or NaN, or inf
-            return False
-    uv = ws(5)                                # u x v, cyclic
-    _kernels.cross(Q[1:6], V, ws, out=uv[:3])
-    uv[3:] = uv[:2]
-    res = _kernels.cross(Q[1:6], uv, ws)        # u x (u x v)
-    res += np.multiply(Q[0], uv[:3], out=ws(3))
-    res *= np.divide(2.0, n2, out=n2)
-    np.add(V[:3], res, out=out.T)
-    return True
+@batched("(4),(3)->(3)")
+def _rotate(q, v, out):
+    s = 2.0 / (q[0] * q[0] + dot(q[1:], q[1:]))
+    so3.i_plus_hat_times(s * q[0], s, q[1:], v, out)
 
 
 def left_matrix(q):

@@ -205,8 +205,18 @@ NORMS = [0.0, 1e-12, 1e-9, 1e-6, 1e-4, 0.999e-3, 1.001e-3, 0.1, 1.0, np.pi / 2,
 def test_exp_against_mpmath(rng, t):
     d = rng.normal(size=(20, 3))
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    # Purely relative, component by component (every component of a random direction is
+    # nonzero): near 0 the vector part is of size t, and an absolute 1e-15 there would pass a
+    # coefficient wrong at 1e-12 relative (a t^4/24 for t^4/120 in sin(t)/t).
+    # Both parts also carry the rounding of |v| itself, dt <= 4 eps t: an absolute error
+    # |sin t| dt in cos t (which vanishes at pi/2), a relative one |cot t| dt in sin t (which
+    # vanishes at pi); near 0 that adds only 4 eps.
+    dt = 4 * np.finfo(float).eps * t
+    cond = dt * abs(np.cos(t) / np.sin(t)) if t > 0 else 0.0
     for v in t * d:
-        np.testing.assert_allclose(Q.exp(v), mp_exp(v), rtol=0, atol=1e-15)
+        q, ref = Q.exp(v), mp_exp(v)
+        np.testing.assert_allclose(q[1:], ref[1:], rtol=5e-15 + cond, atol=0)
+        np.testing.assert_allclose(q[0], ref[0], rtol=5e-15, atol=dt)
 
 
 @pytest.mark.parametrize("t", NORMS[1:-1])
@@ -215,7 +225,7 @@ def test_log_against_mpmath_and_round_trip(rng, t):
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
     for v in t * d:
         q = mp_exp(v)
-        np.testing.assert_allclose(Q.log(q), mp_log(q), rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(Q.log(q), mp_log(q), rtol=5e-15, atol=0)
         # away from |v| = pi the log is well conditioned and recovers v itself
         np.testing.assert_allclose(Q.log(Q.exp(v)), v, rtol=0, atol=1e-12 if t < 3 else 1e-6)
         np.testing.assert_allclose(Q.exp(Q.log(q)), q, rtol=0, atol=1e-15)
