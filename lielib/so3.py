@@ -403,18 +403,8 @@ def random(rng=None, size=()):
     rng = np.random.default_rng(rng)
     size = (size,) if np.isscalar(size) else tuple(size)
     q = rng.standard_normal(size + (4,))
-    q /= np.linalg.norm(q, axis=-1, keepdims=True)
-    return _matrix_from_unit_quaternion(q)
-
-
-def _matrix_from_unit_quaternion(q):
-    # Scalar first (w, x, y, z), Hamilton; private so that this module imports nothing else.
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    from .quaternion import to_matrix      # quaternion imports so3: import here, not above
+    return to_matrix(q / np.linalg.norm(q, axis=-1, keepdims=True))
 
 
 def is_rotation(R, tol=1e-9):
