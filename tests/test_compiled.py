@@ -133,7 +133,7 @@ def test_cache_directory_choice(tmp_path, monkeypatch):
 RUN = """
 import numpy as np
 from lielib import _compiled, se3
-print(repr(se3.exp(np.array([0.3, -0.2, 0.1, 0.4, 0.5, -0.6]))[0, 3]))
+print(repr(float(se3.exp(np.array([0.3, -0.2, 0.1, 0.4, 0.5, -0.6]))[0, 3])))
 print(_compiled.CACHE_DIR)
 """
 
