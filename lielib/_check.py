@@ -12,7 +12,7 @@ from math import isfinite
 
 import numpy as np
 
-from ._compiled import batched
+from ._compiled import batched, formula
 
 
 def _fits(a, trailing):
@@ -41,10 +41,10 @@ def array(x, name, trailing):
 # Rotations and poses
 
 
-@batched("(3,3)->(2)")
-def _orthonormality(R, out):
-    """``out = (max |R^T R - I|, det R)``; the determinant is the triple product
-    ``c0 . (c1 x c2)`` of the columns."""
+@formula
+def rotation_defects(R, out):
+    """``out[0] = max |R^T R - I|``, ``out[1] = det R`` (the triple product ``c0 . (c1 x c2)``
+    of the columns)."""
     err = 0.0
     for i in range(3):
         for j in range(3):
@@ -56,39 +56,53 @@ def _orthonormality(R, out):
               + R[2, 0] * (R[0, 1] * R[1, 2] - R[1, 1] * R[0, 2]))
 
 
+@batched("(3,3)->(2)")
+def _rotation_defects(R, out):
+    rotation_defects(R, out)
+
+
+@batched("(4,4)->(3)")
+def _pose_defects(T, out):
+    rotation_defects(T[:3, :3], out)
+    out[2] = max(abs(T[3, 0]), abs(T[3, 1]), abs(T[3, 2]), abs(T[3, 3] - 1.0))
+
+
 def rotation_error(R):
     """``(max |R^T R - I|, det R)`` of each (..., 3, 3) matrix of finite float64 entries."""
-    E = _orthonormality(R)
+    E = _rotation_defects(R)
     return E[..., 0], E[..., 1]
+
+
+def _require_rotation(err, det, name, shape, tol):
+    bad = np.abs(det - 1.0) > tol
+    if err.max(initial=0.0) > tol or bad.any():
+        bad |= err > tol
+        raise ValueError(
+            f"{name} is not a rotation matrix (max |R^T R - I| = {np.max(err):.3g}, "
+            f"det = {np.ravel(det)[np.argmax(np.ravel(bad))]:.6g}, tol {tol:g}; shape {shape}); "
+            "project it with lielib.so3.renormalize first"
+        )
 
 
 def rotation(R, name="R", tol=1e-6):
     """``R`` as a (..., 3, 3) array of rotation matrices: ``max |R^T R - I| <= tol`` and
     ``|det R - 1| <= tol``."""
     R = array(R, name, (3, 3))
-    err, det = rotation_error(R)
-    bad = np.abs(det - 1.0) > tol
-    if err.max(initial=0.0) > tol or bad.any():
-        bad |= err > tol
-        raise ValueError(
-            f"{name} is not a rotation matrix (max |R^T R - I| = {np.max(err):.3g}, "
-            f"det = {np.ravel(det)[np.argmax(np.ravel(bad))]:.6g}, tol {tol:g}; shape {R.shape}); "
-            "project it with lielib.so3.renormalize first"
-        )
+    _require_rotation(*rotation_error(R), name, R.shape, tol)
     return R
 
 
 def pose(T, name="T", tol=1e-6):
-    """``T`` as a (..., 4, 4) array of rigid transforms: rotation block (:func:`rotation`) and
-    bottom row (0, 0, 0, 1) within ``tol``."""
+    """``T`` as a (..., 4, 4) array of rigid transforms: rotation block (as :func:`rotation`)
+    and bottom row (0, 0, 0, 1) within ``tol``, measured in one compiled pass."""
     T = array(T, name, (4, 4))
-    rotation(T[..., :3, :3], f"{name}[..., :3, :3]", tol)
-    if np.abs(T[..., 3, :] - _E4).max(initial=0.0) > tol:
+    E = _pose_defects(T)
+    _require_rotation(E[..., 0], E[..., 1], f"{name}[..., :3, :3]", T[..., :3, :3].shape, tol)
+    if E[..., 2].max(initial=0.0) > tol:
         raise ValueError(f"{name} must have bottom row (0, 0, 0, 1) (shape {T.shape})")
     return T
 
 
-_E4 = np.array([0.0, 0.0, 0.0, 1.0])
 
 
 # ---------------------------------------------------------------------------------------------
