@@ -31,6 +31,13 @@ def _parts(q):
     return q[..., 0], q[..., 1], q[..., 2], q[..., 3]
 
 
+def _unit(q, name="q"):
+    # Rescaling after the tolerance check keeps a product orthonormal to rounding even for a
+    # quaternion that is unit only to 1e-6 (e.g. read from a file with few digits).
+    q = _check.unit(q, name, 4)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
 @formula
 def hamilton(p, q):
     """The Hamilton product ``p q`` of two (w, x, y, z) quaternions, as a tuple of 4 numbers."""
