@@ -363,6 +363,9 @@ def kinematic_confidence(dq, level=0.95, dof=3, side="right", tol=UNIT_TOL):
     alpha sqrt(lambda) with alpha^2 = chi2.ppf(level, dof) (eq. (16)). Deviations from a mean
     span at most n - 1 directions to first order, so a 3-D region needs n >= 4.
     Degenerate covariances (data on a subgroup) give zero semi-axes; see :func:`mahalanobis2`.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     _side(side)
     dq = _set_of(_unit_dual(dq, "dq", tol), "dq", (8,), 4)
@@ -485,6 +488,10 @@ def region_coverage(fit, test, level=0.95, side="right", conventions=None):
 
     Needs n >= 7 (a 6-D covariance from n points about their mean has rank <= n - 1);
     ValueError when a covariance is degenerate.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
     """
     _side(side)
     fit = _set_of(_unit_dual(fit, "fit"), "fit", (8,), 7)
@@ -535,6 +542,9 @@ def load_yu2023_table1():
     Columns as printed: d = (a, b, c), angles = (alpha, beta, gamma). The rotation they stand for
     is R = R_z(gamma) R_x(alpha) R_y(beta) (see :data:`YU2023_CONVENTIONS`): use
     :func:`yu2023_dual_quaternions` or :func:`yu2023_poses` to convert.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     rows = _data_rows("yu2023_table1.csv")
     d = np.array([[float(r[k]) for k in ("a_mm", "b_mm", "c_mm")] for r in rows])
@@ -623,7 +633,11 @@ def yu2023_dual_quaternions(d, angles, conventions=YU2023_CONVENTIONS):
 
 def yu2023_poses(d, angles, conventions=YU2023_CONVENTIONS, length_scale=1e-3):
     """(..., 4, 4) poses of displacements given as in Table 1; translations times ``length_scale``
-    (mm to m by default), rotations as in :func:`yu2023_dual_quaternions`."""
+    (mm to m by default), rotations as in :func:`yu2023_dual_quaternions`.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     dq = yu2023_dual_quaternions(np.asarray(d, dtype=np.float64) * length_scale, angles, conventions)
     return dualquat.to_matrix(dq)
 

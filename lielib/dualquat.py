@@ -94,7 +94,11 @@ def _canonical(dq):
 
 
 def identity(shape=()):
-    """Identity dual quaternion (1, 0, 0, 0, 0, 0, 0, 0), of shape ``shape + (8,)``."""
+    """Identity dual quaternion (1, 0, 0, 0, 0, 0, 0, 0), of shape ``shape + (8,)``.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     shape = (shape,) if isinstance(shape, (int, np.integer)) else tuple(shape)
     e = np.zeros(shape + (8,))
     e[..., 0] = 1.0
@@ -106,6 +110,9 @@ def from_rt(R, t):
     """Unit dual quaternion of the pose (R, t): qr = quat(R), qd = 1/2 t qr; Gallo eq. (354).
 
     ``R`` (..., 3, 3) rotation, ``t`` (..., 3); leading dimensions broadcast. qr_w >= 0.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     R = _check.rotation(R, "R")
     t = _check.array(t, "t", (3,))
@@ -117,7 +124,11 @@ def from_rt(R, t):
 
 
 def to_rt(dq, tol=1e-6):
-    """(R, t) of a unit dual quaternion: R = R(qr), t = vec(2 qd qr*); Gallo eqs. (355)-(356)."""
+    """(R, t) of a unit dual quaternion: R = R(qr), t = vec(2 qd qr*); Gallo eqs. (355)-(356).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     dq = _unit(dq, "dq", tol)
     qr, qd = _parts(dq)
     t = 2.0 * _quat.multiply(qd, _quat.conjugate(qr))[..., 1:]
@@ -126,13 +137,21 @@ def to_rt(dq, tol=1e-6):
 
 
 def from_matrix(T):
-    """Unit dual quaternion of a (..., 4, 4) homogeneous transform (see :func:`from_rt`)."""
+    """Unit dual quaternion of a (..., 4, 4) homogeneous transform (see :func:`from_rt`).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     T = _check.pose(T, "T")
     return from_rt(T[..., :3, :3], T[..., :3, 3])
 
 
 def to_matrix(dq, tol=1e-6):
-    """(..., 4, 4) homogeneous transform of a unit dual quaternion (see :func:`to_rt`)."""
+    """(..., 4, 4) homogeneous transform of a unit dual quaternion (see :func:`to_rt`).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     R, t = to_rt(dq, tol)
     T = np.zeros(t.shape[:-1] + (4, 4))
     T[..., :3, :3] = R
@@ -147,6 +166,9 @@ def multiply(a, b):
 
     Gallo eq. (347); for poses it is composition, ``multiply(from_matrix(A), from_matrix(B)) =
     from_matrix(A @ B)`` up to sign (Gallo eq. (366)). Any dual quaternions, not only unit ones.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     return _multiply(_dq(a, "a"), _dq(b, "b"))
 
@@ -161,20 +183,32 @@ def _multiply(a, b, ab):
 
 
 def conjugate_quaternion(dq):
-    """Quaternion conjugate on both parts, qr* + eps qd*; Gallo eq. (350). Inverse of a unit dq."""
+    """Quaternion conjugate on both parts, qr* + eps qd*; Gallo eq. (350). Inverse of a unit dq.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     dq = _dq(dq, "dq")
     qr, qd = _parts(dq)
     return _join(_quat.conjugate(qr), _quat.conjugate(qd))
 
 
 def conjugate_dual(dq):
-    """Dual-number conjugate, qr - eps qd; Gallo eq. (349)."""
+    """Dual-number conjugate, qr - eps qd; Gallo eq. (349).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     dq = _dq(dq, "dq")
     return _join(dq[..., :4], -dq[..., 4:])
 
 
 def conjugate_both(dq):
-    """Both conjugates combined, qr* - eps qd*; Gallo eq. (351). Used to act on points."""
+    """Both conjugates combined, qr* - eps qd*; Gallo eq. (351). Used to act on points.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
+    """
     dq = _dq(dq, "dq")
     qr, qd = _parts(dq)
     return _join(_quat.conjugate(qr), -_quat.conjugate(qd))
@@ -185,6 +219,9 @@ def norm(dq):
 
     Yu et al. eq. (4): |Q|^2 = sum of the squared dual coordinates = |qr|^2 + 2 eps qr . qd;
     Gallo (sec. 6.5.3). A unit dual quaternion has norm 1 + 0 eps. Needs qr != 0.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     dq = _dq(dq, "dq")
     qr, qd = _parts(dq)
@@ -199,6 +236,9 @@ def normalize(dq):
 
     qr' = qr/|qr|, qd' = qd/|qr| - qr (qr . qd)/|qr|^3: the real part scaled to unit length and the
     dual part's component along qr removed, so the Study condition qr' . qd' = 0 holds.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     dq = _dq(dq, "dq")
     n = norm(dq)
@@ -237,6 +277,9 @@ def exp(v):
     written as a dual vector (half twist, eqs. (374)-(377)); (0, phi/2) + eps (0, rho/2) maps to
     se3.exp((rho, phi)). A nonzero dual scalar part s = (v_0, v_4) multiplies the result by
     exp(s) = e^{v_0} (1 + eps v_4) (it commutes with everything).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     v = _dq(v, "v")
     w, u = v[..., 1:4], v[..., 5:8]
@@ -276,6 +319,9 @@ def power(dq, t, tol=1e-6):
     """dq^t = exp(t log dq): the screw motion of dq with angle and translation scaled by t.
 
     Gallo eqs. (405)-(407). ``t`` (...) broadcasts against dq's leading dimensions.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     t = _check.array(t, "t", ())
     return exp(t[..., None] * log(dq, tol))
@@ -286,6 +332,9 @@ def sclerp(dq0, dq1, t, tol=1e-6):
 
     Moves at constant screw velocity from dq0 (t = 0) to dq1 (t = 1, returned up to sign),
     the short way (log picks the relative rotation angle in [0, pi]).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     dq0, dq1 = _unit(dq0, "dq0", tol), _unit(dq1, "dq1", tol)
     return multiply(dq0, power(multiply(conjugate_quaternion(dq0), dq1), t, tol))
@@ -302,6 +351,9 @@ def to_screw(dq, tol=1e-6, eps=1e-12):
     as the rotation vanishes (the axis recedes to infinity). Pure translation (s <= ``eps``):
     theta = 0, l = t/|t|, m = 0, d = |t| (l = (1, 0, 0), d = 0 for the identity, as pytransform3d). Gallo instead
     writes this case with infinite pitch and magnitude |t| (eqs. (386)-(390)).
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     dq = _canonical(_unit(dq, "dq", tol))
     qr, qd = _parts(dq)
@@ -331,6 +383,9 @@ def from_screw(l, m, theta, d, tol=1e-6):
         qd = (-(d/2) sin(theta/2), sin(theta/2) m + (d/2) cos(theta/2) l).
     ``l`` (..., 3) unit, ``m`` (..., 3) with l . m = 0 (Plücker), ``theta``, ``d`` (...).
     theta = 0 is a pure translation by d l (m plays no part), so no special case is needed.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     l = _check.unit(l, "l", 3, tol)
     m = _check.array(m, "m", (3,))
@@ -372,6 +427,9 @@ def from_dual_rodrigues(r, r0):
 
     Inverse of :func:`dual_rodrigues` (Yu et al. eq. (14) reversed, as their sec. 5 asks):
     the dual 4-vector (1, r_hat) divided by its dual norm sqrt(1 + r_hat . r_hat); qr_w > 0.
+
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     r = _check.array(r, "r", (3,))
     r0 = _check.array(r0, "r0", (3,))

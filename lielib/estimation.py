@@ -67,12 +67,20 @@ def predict(X, P, tau, Q):
 
 
 def innovation_covariance(P, H, R):
-    """``S = H P H^T + R``, the covariance of the innovation ``z - h`` (Gallo eq. 112)."""
+    """``S = H P H^T + R``, the covariance of the innovation ``z - h`` (Gallo eq. 112).
+
+    ``P`` is the covariance of the right (local) perturbation of the state, ``X Exp(dx)``,
+    in ``(rho, phi)`` order on SE(3).
+    """
     return _congruence(H, P) + R
 
 
 def gain(P, H, S):
-    """Kalman gain ``K = P H^T S^-1`` (Gallo eqs. 105, 112), computed by a solve with ``S``."""
+    """Kalman gain ``K = P H^T S^-1`` (Gallo eqs. 105, 112), computed by a solve with ``S``.
+
+    ``P`` is the covariance of the right (local) perturbation of the state, ``X Exp(dx)``,
+    in ``(rho, phi)`` order on SE(3).
+    """
     try:
         return _t(np.linalg.solve(S, H @ P))          # S and P symmetric: (S^-1 H P)^T
     except np.linalg.LinAlgError:
@@ -85,6 +93,9 @@ def joseph(P, K, H, R):
 
     The covariance of ``(I - K H) delta - K v`` for any gain ``K``; it stays symmetric
     positive semi-definite in floating point, where ``P - K H P`` need not.
+
+    ``P`` is the covariance of the right (local) perturbation of the state, ``X Exp(dx)``,
+    in ``(rho, phi)`` order on SE(3).
     """
     A = np.eye(P.shape[-1]) - K @ H
     return _congruence(A, P) + _congruence(K, R)
@@ -107,6 +118,9 @@ def reset(X, P, dx):
     ``P`` is the covariance of the error ``delta - dx`` of a perturbation at ``X``; the result
     is the covariance of the perturbation at the new estimate. Gallo's reset step (215)-(218),
     with the Jacobian of :func:`reset_jacobian`.
+
+    ``P`` is the covariance of the right (local) perturbation of the state, ``X Exp(dx)``,
+    in ``(rho, phi)`` order on SE(3).
     """
     G, X, P = _state(X, P)
     dx = _check.array(dx, "dx", (G.dim,))

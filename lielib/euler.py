@@ -95,6 +95,8 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
     ``return_gimbal=True`` no warning is issued and a bool array marking those elements is
     returned as well, ``(angles, gimbal)``. scipy's tolerance is 1e-7; zeroing the third angle
     moves the rotation by up to about ``2 * gimbal_tol``, so the default keeps it at ~1e-12.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     axes, intrinsic = _parse(seq)
     q = quaternion.from_matrix(R)

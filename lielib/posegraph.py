@@ -162,6 +162,9 @@ def read(path, *, edge3_rotation_first=True):
     odometry chain: ``X = I`` for the smallest id and ``X_b = X_a T_ab`` (or ``X_a T_ba^-1``)
     for consecutive ids ``a < b``, which needs an edge between every two consecutive ids. See
     the module docstring for the information order of ``EDGE3`` (``edge3_rotation_first``).
+
+    The file's quaternions are scalar last ``(x, y, z, w)``, as g2o writes them; ``.poses``
+    are (N, 4, 4) matrices and ``.edges`` carry Omega in ``(rho, phi)`` order.
     """
     rows = {tag: ([], [], []) for tag in _FIELDS}     # keys, numbers, line numbers
     with open(path) as fh:

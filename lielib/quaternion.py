@@ -54,6 +54,8 @@ def multiply(p, q):
 
     ``(p q)_w = p_w q_w - p_v . q_v``, ``(p q)_v = p_w q_v + q_w p_v + p_v x q_v``;
     ``i j = k``, ``j k = i``, ``k i = j``, ``i^2 = j^2 = k^2 = ijk = -1``.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _multiply(_check.array(p, "p", (4,)), _check.array(q, "q", (4,)))
 
@@ -64,18 +66,27 @@ def _multiply(p, q, pq):
 
 
 def conjugate(q):
-    """Conjugate ``q* = (w, -x, -y, -z)``; ``(p q)* = q* p*`` (Gallo 2022, Sec. 5.4.2)."""
+    """Conjugate ``q* = (w, -x, -y, -z)``; ``(p q)* = q* p*`` (Gallo 2022, Sec. 5.4.2).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     q = _check.array(q, "q", (4,))
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def norm(q):
-    """Norm ``|q| = sqrt(w^2 + x^2 + y^2 + z^2)``, i.e. ``q q* = |q|^2``; shape ``(...)``."""
+    """Norm ``|q| = sqrt(w^2 + x^2 + y^2 + z^2)``, i.e. ``q q* = |q|^2``; shape ``(...)``.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     return np.linalg.norm(_check.array(q, "q", (4,)), axis=-1)
 
 
 def normalize(q):
-    """``q / |q|`` for nonzero ``q``."""
+    """``q / |q|`` for nonzero ``q``.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     q = _check.array(q, "q", (4,))
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n == 0.0):
@@ -84,7 +95,10 @@ def normalize(q):
 
 
 def inverse(q):
-    """Inverse of any nonzero quaternion, ``q^-1 = q* / |q|^2`` (Gallo 2022, Sec. 5.4.2)."""
+    """Inverse of any nonzero quaternion, ``q^-1 = q* / |q|^2`` (Gallo 2022, Sec. 5.4.2).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     q = _check.array(q, "q", (4,))
     n2 = np.sum(q * q, axis=-1, keepdims=True)
     if np.any(n2 == 0.0):
@@ -96,6 +110,8 @@ def canonical(q):
     """The sign of ``q`` with ``w > 0``; when ``w == 0``, the first nonzero of x, y, z is > 0.
 
     ``q`` and ``-q`` are the same rotation; this picks one, as scipy's ``as_quat(canonical=True)``.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     q = _check.array(q, "q", (4,))
     nonzero = q != 0.0
@@ -110,6 +126,8 @@ def to_matrix(q):
     ``R = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]_x`` with ``u = (x, y, z)``, written with
     ``w^2 + |u|^2 = |q|^2`` as ``I + (2 / |q|^2) (w [u]_x + [u]_x^2)``, which keeps the matrix
     orthonormal to rounding for a quaternion that is unit only to 1e-6 (read from a file).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _to_matrix(_check.unit(q, "q", 4))
 
@@ -128,6 +146,8 @@ def from_matrix(R):
     of the four, then the others from the off-diagonal sums and differences, e.g.
     ``4 w x = R_21 - R_12``, ``4 x y = R_01 + R_10`` (Shepperd 1978, J. Guid. Control 1(3)).
     Dividing by the largest component keeps the result accurate near angle pi, where w -> 0.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _from_matrix(_check.rotation(R, "R"))
 
@@ -166,6 +186,8 @@ def exp(v):
     ``v`` has shape ``(..., 3)``; the result rotates by the angle ``2|v|`` about ``v/|v|``
     (Gallo 2022, Eqs. 249, 264). ``exp(r / 2)`` is the quaternion of the rotation vector ``r``.
     ``sin|v|/|v|`` is :func:`lielib.so3.sin_over_t`, accurate at and near 0.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _exp(_check.array(v, "v", (3,)))
 
@@ -186,6 +208,8 @@ def log(q):
     its limit ``1 / w``. Apply ``canonical`` first for a rotation angle ``2|v| <= pi``. For
     ``q = -1`` the direction is undefined; ``(pi, 0, 0)`` is returned. ``q`` is divided by its
     norm first (it must be unit within 1e-6).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _log(_check.unit(q, "q", 4))
 
@@ -210,6 +234,8 @@ def rotate(q, v):
     Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250), i.e.
     ``(I + 2 w [u]_x + 2 [u]_x^2) v``; the factor 2 is ``2 / |q|^2``, which makes ``q`` unit to
     rounding.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _rotate(_check.unit(q, "q", 4), _check.array(v, "v", (3,)))
 
@@ -221,7 +247,10 @@ def _rotate(q, v, out):
 
 
 def left_matrix(q):
-    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` (Gallo 2022, Eq. 246)."""
+    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` (Gallo 2022, Eq. 246).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     q = _check.array(q, "q", (4,))
     w, x, y, z = _parts(q)
     return np.stack([
@@ -233,7 +262,10 @@ def left_matrix(q):
 
 
 def right_matrix(q):
-    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` (Gallo 2022, Eq. 246)."""
+    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` (Gallo 2022, Eq. 246).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     q = _check.array(q, "q", (4,))
     w, x, y, z = _parts(q)
     return np.stack([
@@ -255,7 +287,10 @@ def to_scalar_last(q):
 
 
 def from_axis_angle(axis, angle):
-    """Unit quaternion ``(cos(angle/2), sin(angle/2) axis)`` of a rotation about a unit axis."""
+    """Unit quaternion ``(cos(angle/2), sin(angle/2) axis)`` of a rotation about a unit axis.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    """
     return exp(0.5 * _check.array(angle, "angle", ())[..., None] * _check.unit(axis, "axis", 3))
 
 
@@ -271,6 +306,8 @@ def derivative(q, omega, frame="body"):
 
     ``frame="body"``: ``dq/dt = 1/2 q (0, omega_B)``; ``frame="space"``:
     ``dq/dt = 1/2 (0, omega_N) q`` (Gallo 2022, eq. (269)). (..., 4), (..., 3) -> (..., 4).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     if frame not in _FRAMES:
         raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
@@ -286,6 +323,8 @@ def angular_velocity(q, qdot, frame="body"):
 
     ``qdot`` must be tangent to the unit sphere at ``q`` (``q . qdot = 0``), or the scalar
     part, which is dropped, would not be 0. (..., 4), (..., 4) -> (..., 3).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     if frame not in _FRAMES:
         raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
@@ -306,6 +345,8 @@ def slerp(q0, q1, t, shortest=True):
     (the default) ``-q1`` is used when ``q0 . q1 < 0``, so that the path turns by the smaller
     angle (at most pi); with ``shortest=False`` the given sign is kept and the path may turn the
     long way round (up to 2 pi). ``t`` broadcasts against the batch shape. -> (..., 4).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     q0, q1 = _unit(q0, "q0"), _unit(q1, "q1")
     t = _check.array(t, "t", ())

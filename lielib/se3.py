@@ -200,6 +200,8 @@ def jac_right(xi):
     """Right Jacobian ``J_r(xi) = J_l(-xi)``; ``Exp(xi + d) ~ Exp(xi) Exp(J_r(xi) d)``.
 
     Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
     """
     xi = _check.array(xi, "xi", (6,))
     return jac_left(-xi)
@@ -209,6 +211,9 @@ def jac_left_inv(xi):
     """``J_l^-1(xi) = [[J_l^-1(phi), -J_l^-1(phi) Q J_l^-1(phi)], [0, J_l^-1(phi)]]``.
 
     Gallo (2022) Table 16; regular up to and at angle pi. (..., 6) -> (..., 6, 6).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
+    The left Jacobian's inverse: ``Log(Exp(d) Exp(xi)) ~ xi + J_l^-1(xi) d``.
     """
     xi, rho, phi = _split(xi)
     Ji = so3.jac_left_inv(phi)
@@ -220,7 +225,11 @@ def jac_left_inv(xi):
 
 
 def jac_right_inv(xi):
-    """``J_r^-1(xi) = J_l^-1(-xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6)."""
+    """``J_r^-1(xi) = J_l^-1(-xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
+    The right Jacobian's inverse: ``Log(Exp(xi) Exp(d)) ~ xi + J_r^-1(xi) d``.
+    """
     xi = _check.array(xi, "xi", (6,))
     return jac_left_inv(-xi)
 
@@ -288,7 +297,10 @@ def to_rt(T, tol=POSE_TOL):
 
 
 def plus(T, xi, tol=POSE_TOL):
-    """Right (local) plus ``T (+) xi = T Exp(xi)``. Gallo (2022) eq. (409)."""
+    """Right (local) plus ``T (+) xi = T Exp(xi)``. Gallo (2022) eq. (409).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
+    """
     return _check.pose(T, "T", tol) @ exp(xi)
 
 
@@ -302,7 +314,10 @@ def minus(X, Y, tol=POSE_TOL):
 
 
 def plus_left(T, xi, tol=POSE_TOL):
-    """Left (global) plus ``xi [+] T = Exp(xi) T``. Gallo (2022) eq. (411)."""
+    """Left (global) plus ``xi [+] T = Exp(xi) T``. Gallo (2022) eq. (411).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
+    """
     return exp(xi) @ _check.pose(T, "T", tol)
 
 
@@ -321,6 +336,10 @@ def interpolate(T0, T1, t, tol=POSE_TOL):
     Constant body twist (a screw motion), ``T(0) = T0``, ``T(1) = T1``; the same path as the
     ScLERP of unit dual quaternions (Gallo 2022, eq. 408). ``t`` is a scalar or an array
     broadcasting against the batch shape of ``T0`` and ``T1``.
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
+    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
+    y, z)``.
     """
     T0, T1 = _check.pose(T0, "T0", tol), _check.pose(T1, "T1", tol)
     t = _check.array(t, "t", ())

@@ -399,6 +399,8 @@ def random(rng=None, size=()):
     ``rng`` is a ``numpy.random.Generator``, an int seed or None (``np.random.default_rng(rng)``).
     A normalized standard Gaussian 4-vector is a uniform unit quaternion, whose rotation matrix
     is Haar distributed.
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     rng = np.random.default_rng(rng)
     size = (size,) if np.isscalar(size) else tuple(size)
@@ -532,6 +534,8 @@ def compose_cayley(c1, c2):
     With ``c = tan(theta/2) n`` this is the quaternion product divided by its scalar part
     (Rodrigues' composition of rotations). The product is a half turn, and ``c`` infinite,
     when ``c1 . c2 = 1``: raises ``ValueError`` there. (..., 3), (..., 3) -> (..., 3).
+
+    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     c1 = _check.array(c1, "c1", (3,))
     c2 = _check.array(c2, "c2", (3,))

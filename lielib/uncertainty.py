@@ -272,6 +272,8 @@ def jac_plus(X, tau, side="right"):
     Right, ``X (+) tau = X Exp(tau)``: ``J_X = Ad_Exp(tau)^-1``, ``J_tau = J_r(tau)``.
     Left, ``tau [+] X = Exp(tau) X``: ``J_X = Ad_Exp(tau)``, ``J_tau = J_l(tau)``.
     Gallo (2022) Table 1, rows 13-16. Shapes (..., d, d).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
     """
     side = _side(side)
     G, X, tau = _element_and_tangent(X, tau)
@@ -357,6 +359,9 @@ def compose(T1, S1, T2, S2, side="right", S12=None):
     :func:`jac_compose`; ``S12 = E[xi1 xi2^T]`` is the cross-covariance of the two perturbations
     (same side; ``None`` for independent poses). The joint covariance ``[[S1, S12], [S12^T, S2]]``
     must be positive semi-definite. Gallo (2022) eqs. (157)-(158).
+
+    Covariances are of perturbations on ``side``: right ``T Exp(xi)`` (the default) or left
+    ``Exp(xi) T``; on SE(3) in ``(rho, phi)`` order.
     """
     side = _side(side)
     G, T1, S1 = _mean_and_cov(T1, S1, "T1", "S1")
@@ -396,6 +401,9 @@ def act(T, S, p, Sp=None, side="right"):
 
     ``S_y = J_T S J_T^T + R Sp R^T`` with :func:`jac_act`; ``Sp`` is the covariance of ``p``
     (``None`` for an exact point), independent of the pose. Gallo (2022) Tables 8 and 16.
+
+    Covariances are of perturbations on ``side``: right ``T Exp(xi)`` (the default) or left
+    ``Exp(xi) T``; on SE(3) in ``(rho, phi)`` order.
     """
     side = _side(side)
     G, T, S = _mean_and_cov(T, S)
@@ -417,6 +425,9 @@ def chain(Ts, Ss=None, side="right", S_joint=None):
     Either ``Ss``, one covariance per link (independent links), or ``S_joint``, the joint
     covariance of all link perturbations stacked ``(xi_1, ..., xi_n)``, shape (..., n d, n d)
     (correlated links). All on the same ``side``.
+
+    Covariances are of perturbations on ``side``: right ``T Exp(xi)`` (the default) or left
+    ``Exp(xi) T``; on SE(3) in ``(rho, phi)`` order.
     """
     side = _side(side)
     if (Ss is None) == (S_joint is None):
@@ -564,6 +575,8 @@ def chain_samples(Ts, xi, side="right"):
     Right: ``T_1 Exp(xi_1) T_2 Exp(xi_2) ... T_n Exp(xi_n)``; left:
     ``Exp(xi_1) T_1 ... Exp(xi_n) T_n``. ``xi`` has shape (..., n d), e.g. (m, n d) for ``m``
     draws from the joint covariance of :func:`chain` (``S_joint``); returns (..., k, k).
+
+    SE(3) tangent vectors are ``(rho, phi)``, translation first.
     """
     side = _side(side)
     G, Ts = _links(Ts)
