@@ -28,10 +28,13 @@ launch_buttons:
 
 sphinx:
   # Book builds make the 3-d scenes load the viewer shipped in _static (lielib/viz/sphinx.py).
-  extra_extensions: [lielib.viz.sphinx, tools.sphinx_book]
+  # autodoc writes the lielib API reference (book/appendices/api/) from the docstrings.
+  extra_extensions: [lielib.viz.sphinx, tools.sphinx_book, sphinx.ext.autodoc]
   # Builds the verified-formulas and errata appendices from the chapters' check records.
   local_extensions:
     lielib_records: book/_ext
+    # The API reference's docstrings, its "Derived in" lines and the chapters' links to it.
+    lielib_api: book/_ext
   config:
     # MathJax comes from a local copy (`make assets`), never from a CDN.
     mathjax_path: mathjax/tex-chtml.js
@@ -41,6 +44,12 @@ sphinx:
     bibtex_default_style: plain
     nb_execution_raise_on_error: true
     nb_merge_streams: true
+    # The API reference: members in source order, signatures without type hints (the
+    # docstrings state shapes), only what a module's __all__ exports.
+    autodoc_member_order: bysource
+    autodoc_typehints: none
+    autodoc_default_options: {members: true}
+    add_module_names: false
     html_theme_options:
       search_bar_text: Search the book
       use_download_button: true

@@ -36,4 +36,16 @@ parts:
         sections:
           - file: book/appendices/verified-formulas
           - file: book/appendices/errata
+          - file: book/appendices/api/index
+            sections:
+              - file: book/appendices/api/so3
+              - file: book/appendices/api/se3
+              - file: book/appendices/api/quaternion
+              - file: book/appendices/api/euler
+              - file: book/appendices/api/dual
+              - file: book/appendices/api/dualquat
+              - file: book/appendices/api/uncertainty
+              - file: book/appendices/api/confidence
+              - file: book/appendices/api/integrate
+              - file: book/appendices/api/interop
           - file: book/appendices/bibliography
