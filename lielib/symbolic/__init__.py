@@ -6,7 +6,8 @@
   :func:`~.check.first_order`, :func:`~.check.series`, :func:`~.check.agree`,
   :func:`~.check.jacobian`, :func:`~.check.covariance`) and the errata helpers;
 * :mod:`.cases`: random and near-singular inputs for the numeric checks;
-* :mod:`.zero`: the exact zero test behind the symbolic checks.
+* :mod:`.zero`: the exact zero test behind the symbolic checks;
+* :mod:`.display`: the helpers chapters display formulas with (:func:`~.display.show`).
 
 Typical use in a chapter::
 
@@ -19,8 +20,8 @@ Typical use in a chapter::
     check.agree(rod, S.rodrigues(n, theta), [n, theta], so3.from_axis_angle, cases.axis_angle_cases())
 """
 
-from . import cases, check, dual, dualquat, quaternion, se3, so3, zero
+from . import cases, check, display, dual, dualquat, quaternion, se3, so3, zero
 from .base import as_square, as_vector, inverse, matrix, norm, scalar, vector
 
-__all__ = ["cases", "check", "dual", "dualquat", "quaternion", "se3", "so3", "zero",
+__all__ = ["cases", "check", "display", "dual", "dualquat", "quaternion", "se3", "so3", "zero",
            "as_square", "as_vector", "inverse", "matrix", "norm", "scalar", "vector"]
