@@ -19,12 +19,16 @@ def rng():
 
 @pytest.fixture(scope="session")
 def book_html():
-    """The HTML book, built once per test session the strict way `make book` builds it."""
+    """The HTML book, built once per test session the strict way `make book` builds it
+    (or the one at $BOOK_HTML)."""
     import os
     from pathlib import Path
 
     from tools.build_book import ROOT, build
 
+    if os.environ.get("BOOK_HTML"):
+        # A book an author already built (a mini build of their pages, see COMMON.md).
+        return Path(os.environ["BOOK_HTML"])
     out = ROOT / "_build" / "html"
     code = build(execute=os.environ.get("EXECUTE", "cache"), output=out)
     assert code == 0, f"the book build failed with exit code {code} (see the log above)"

@@ -105,3 +105,30 @@ class Browser:
             page.screenshot(path=str(screenshot), full_page=True)
         page.close()
         return report
+
+
+# What a reader sees of the navigation and the download menu.
+NAVIGATION = """() => {
+  const nav = document.querySelector('nav.bd-docs-nav');
+  const out = [];
+  if (!nav) return out;
+  for (const cap of nav.querySelectorAll('p.caption')) {
+    const list = cap.nextElementSibling;
+    const first = list && list.querySelector('li a');
+    out.push([cap.textContent.trim(), first ? first.textContent.trim() : null]);
+  }
+  return out;
+}"""
+DOWNLOADS = """() => Array.from(document.querySelectorAll('.dropdown-download-buttons a'))
+  .map(a => [a.textContent.trim(), a.href])"""
+
+
+def evaluate(b: "Browser", path: Path, script: str, settle_ms=300):
+    """Run ``script`` in the page at ``path`` once it has loaded; return its value."""
+    page = b._browser.new_page()
+    try:
+        page.goto(path.resolve().as_uri(), wait_until="load")
+        page.wait_for_timeout(settle_ms)
+        return page.evaluate(script)
+    finally:
+        page.close()

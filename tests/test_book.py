@@ -5,9 +5,11 @@ import shutil
 import warnings
 from pathlib import Path
 
+import nbformat
 import pytest
+from nbclient import NotebookClient
 
-from tests.pages import Browser
+from tests.pages import DOWNLOADS, NAVIGATION, Browser, evaluate
 from tools import browser
 from tools.build_book import ROOT, build
 
@@ -92,3 +94,70 @@ def test_the_page_test_catches_raw_tex_and_network(chromium, tmp_path):
                     '<script src="https://cdn.example.invalid/x.js"></script></body></html>')
     report = chromium.open(page, settle_ms=300)
     assert report.raw_tex and report.network
+
+
+# -- reading the book: the map, the navigation, the notebooks, the API reference --------------
+
+def test_the_landing_page_maps_the_book(book_html):
+    page = (book_html / "book" / "index.html").read_text()
+    for heading in ("A map of the book", "Three ways through the book"):
+        assert heading in page
+    for reader in ("A course on kinematics", "A surgical-navigation engineer", "A SLAM engineer"):
+        assert reader in page
+    assert "<img" in page  # the figure
+
+
+def test_the_navigation_does_not_repeat_a_caption(book_html, chromium):
+    pairs = evaluate(chromium, book_html / "book" / "index.html", NAVIGATION)
+    assert len(pairs) >= 4, pairs
+    repeated = [cap for cap, first in pairs if first is not None and first == cap]
+    assert not repeated, f"captions repeated as their first entry: {repeated}"
+
+
+def notebook_pages(html: Path):
+    """(page, its downloadable notebook) for every page the build offers as a notebook."""
+    sources = html / "_sources"
+    return [(html / nb.relative_to(sources).with_suffix(".html"), nb)
+            for nb in sorted(sources.rglob("*.ipynb"))]
+
+
+def test_every_chapter_is_offered_as_a_notebook(book_html, chromium):
+    offered = notebook_pages(book_html)
+    chapters = [p for p in pages(book_html) if "/book/part" in p.as_posix()
+                and not p.name == "index.html"]
+    assert chapters and {p for p, _ in offered} >= set(chapters)
+    for page, nb in offered[:3] + [o for o in offered if o[0] in chapters[:2]]:
+        links = dict(evaluate(chromium, page, DOWNLOADS))
+        assert ".ipynb" in links, f"{page}: no .ipynb in the download menu ({links})"
+        target = Path(links[".ipynb"].removeprefix("file://"))
+        assert target.resolve() == nb.resolve()
+        notebook = nbformat.read(target, as_version=4)  # opens as JSON, validates as a notebook
+        nbformat.validate(notebook)
+        assert any(c.cell_type == "code" for c in notebook.cells)
+
+
+@pytest.mark.parametrize("name", ["book/index", "book/part1/rotations-about-an-axis"])
+def test_a_downloaded_notebook_runs_next_to_lielib(book_html, tmp_path, name):
+    """As a student would: the notebook alone in an empty folder, run from the top."""
+    nb_path = book_html / "_sources" / f"{name}.ipynb"
+    if not nb_path.exists():
+        pytest.skip(f"{name} is not in this build")
+    notebook = nbformat.read(shutil.copy(nb_path, tmp_path), as_version=4)
+    NotebookClient(notebook, timeout=300, kernel_name="python3",
+                   resources={"metadata": {"path": str(tmp_path)}}).execute()
+    outputs = [o for c in notebook.cells if c.cell_type == "code" for o in c.outputs]
+    assert outputs and not any(o.output_type == "error" for o in outputs)
+
+
+def test_the_api_reference_links_functions_to_their_derivations(book_html):
+    api = book_html / "book" / "appendices" / "api"
+    modules = ("so3", "se3", "quaternion", "euler", "dual", "dualquat", "uncertainty",
+               "confidence", "interop", "integrate")
+    for m in modules:
+        page = (api / f"{m}.html").read_text()
+        assert f'id="module-lielib.{m}"' in page and 'class="sig-name descname"' in page
+    derived = re.findall(r'lielib-derived-in">.*?href="([^"]+)"', (api / "so3.html").read_text())
+    if (book_html / "book" / "part1" / "rotations-about-an-axis.html").exists():
+        assert derived and all("#check-" in d for d in derived)
+        chapter = (book_html / "book" / "part1" / "rotations-about-an-axis.html").read_text()
+        assert "lielib-api-link" in chapter

@@ -50,8 +50,11 @@ def plain_to_rst(lines):
         if not para:
             return
         before = next((l for l in reversed(out) if l.strip()), "")
-        if before.endswith("::") and _indent(para[0]) > _indent(before):
-            out.extend(para)  # a literal block the docstring asked for
+        if before.endswith("::"):
+            # A literal block the docstring asked for; after the summary line, which
+            # autodoc strips of its indentation, it may sit no deeper than that line.
+            extra = " " * max(0, _indent(before) + 4 - min(_indent(l) for l in para))
+            out.extend(extra + l for l in para)
             para.clear()
             return
         base = min(_indent(l) for l in para)
