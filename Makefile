@@ -46,7 +46,12 @@ test: venv assets
 	$(PY) -m tools.grading ensure
 	EXECUTE=$(EXECUTE) $(PY) -m pytest
 
+# jupytext's JupyterLab extension opens the chapters' MyST Markdown as notebooks once it is the
+# default viewer of Markdown files (a setting of the venv's JupyterLab, not of the user's).
+LAB_SETTINGS := $(VENV)/share/jupyter/lab/settings/overrides.json
 lab: venv
+	mkdir -p $(dir $(LAB_SETTINGS))
+	echo '{"@jupyterlab/docmanager-extension:plugin": {"defaultViewers": {"markdown": "Jupytext Notebook", "myst": "Jupytext Notebook"}}}' > $(LAB_SETTINGS)
 	$(VENV)/bin/jupyter lab book
 
 bench: venv

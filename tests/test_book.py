@@ -158,6 +158,9 @@ def test_the_api_reference_links_functions_to_their_derivations(book_html):
         assert f'id="module-lielib.{m}"' in page and 'class="sig-name descname"' in page
     derived = re.findall(r'lielib-derived-in">.*?href="([^"]+)"', (api / "so3.html").read_text())
     if (book_html / "book" / "part1" / "rotations-about-an-axis.html").exists():
-        assert derived and all("#check-" in d for d in derived)
+        assert derived
+        for link in derived:  # each goes to a verdict that exists in its chapter
+            page, anchor = link.split("#")
+            assert f'id="{anchor}"' in (api / page).resolve().read_text(), link
         chapter = (book_html / "book" / "part1" / "rotations-about-an-axis.html").read_text()
         assert "lielib-api-link" in chapter
