@@ -10,7 +10,10 @@ parts:
     chapters:
       - file: book/part1/index
         sections:
+          - file: book/part1/points-vectors-frames
           - file: book/part1/rotations-about-an-axis
+          - file: book/part1/rotations
+          - file: book/part1/quaternions
   - caption: II Lie groups
     chapters:
       - file: book/part2/index
@@ -22,6 +25,7 @@ parts:
           - file: book/part3/kinematic-chains
           - file: book/part3/gaussian-lie-groups
           - file: book/part3/confidence-regions
+          - file: book/part3/registration
       - file: book/exercises/index
         sections:
           - glob: book/exercises/ex*
@@ -30,6 +34,7 @@ parts:
       - file: book/part4/index
         sections:
           - file: book/part4/integration
+          - file: book/part4/gauss-newton
   - caption: Appendices
     chapters:
       - file: book/appendices/index
@@ -38,6 +43,7 @@ parts:
           - file: book/appendices/errata
           - file: book/appendices/api/index
             sections:
+              - file: book/appendices/api/frames
               - file: book/appendices/api/so3
               - file: book/appendices/api/se3
               - file: book/appendices/api/quaternion
@@ -47,5 +53,7 @@ parts:
               - file: book/appendices/api/uncertainty
               - file: book/appendices/api/confidence
               - file: book/appendices/api/integrate
+              - file: book/appendices/api/registration
+              - file: book/appendices/api/posegraph
               - file: book/appendices/api/interop
           - file: book/appendices/bibliography
