@@ -62,6 +62,35 @@ def test_mean_is_unit_and_batched(rng):
     same_pose(v[0], v[1], 1e-12)  # the mean does not depend on the order
 
 
+def test_mean_does_not_depend_on_the_order_or_the_signs_at_a_wide_spread(rng):
+    # 50 deg of spread: some displacements lie more than a half turn (of the quaternion sphere's
+    # 90 deg) from others, so a rule that aligns to one of them depends on which comes first.
+    dq = dualquat.from_matrix(cloud(rng, 40, np.radians(50.0))[1])
+    v = C.dual_quaternion_mean(dq)
+    for _ in range(5):
+        same_pose(C.dual_quaternion_mean(dq[rng.permutation(40)]), v, 1e-12)
+    # the farthest displacement first, as the confidence chapter tried it
+    far = np.argsort(np.abs(np.sum(dq[:, :4] * v[:4], axis=-1)))
+    same_pose(C.dual_quaternion_mean(dq[far]), v, 1e-12)
+    # every second sign flipped: each Q_i is the same displacement as -Q_i
+    flips = np.where(np.arange(40) % 2 == 0, -1.0, 1.0)[:, None]
+    same_pose(C.dual_quaternion_mean(flips * dq), v, 1e-12)
+
+
+def test_alignment_makes_distinct_nearby_displacements_with_one_sign_flipped_agree(rng):
+    center, T = cloud(rng, 7, 0.05)
+    dq = dualquat.from_matrix(T)
+    dq = dq * np.sign(np.sum(dq[:, :4] * dq[:1, :4], axis=-1, keepdims=True))
+    flipped = dq.copy()
+    flipped[3] *= -1.0
+    v = C.dual_quaternion_mean(dq)
+    same_pose(C.dual_quaternion_mean(flipped), v, 1e-12)
+    # without the alignment the flipped copy would cancel one displacement and add another's
+    # negative: the mean would move by about two of the seven, far above 1e-12
+    naive = dualquat.normalize(np.sum(flipped, axis=0))
+    assert np.linalg.norm(se3.minus(dualquat.to_matrix(v), dualquat.to_matrix(naive))) > 1e-3
+
+
 def test_mean_of_coaxial_screws_is_a_screw_about_that_axis(rng):
     # Yu et al. eqs. (9)-(10): displacements about one screw axis average to one about it.
     l = quaternion.normalize(np.r_[0.0, rng.standard_normal(3)])[1:]
@@ -124,7 +153,9 @@ def test_kinematic_covariances_are_the_second_moments(rng):
     np.testing.assert_allclose(S, sum(np.outer(x, x) for x in r) / 9, atol=1e-14)
     np.testing.assert_allclose(S0, sum(np.outer(x, x) for x in r0) / 9, atol=1e-14)
     for M in (S, S0):
-        np.testing.assert_array_equal(M, M.T)
+        # einsum adds the same products in the same order for (i, j) and (j, i); a few ulps
+        # of the largest entry allow for a summation path that does not
+        np.testing.assert_allclose(M, M.T, rtol=0, atol=4 * np.finfo(float).eps * np.abs(M).max())
         assert np.linalg.eigvalsh(M).min() > 0
 
 
@@ -191,7 +222,9 @@ def test_kinematic_confidence_of_pure_translations_is_flat(rng):
     t = rng.standard_normal((6, 3))
     dq = dualquat.from_rt(np.eye(3), t)
     kc = C.kinematic_confidence(dq)  # documented: builds, with zero rotational radii
-    np.testing.assert_array_equal(kc.radii_r, 0.0)
+    # no rotation at all: the rotational radii vanish to the rounding of the translations
+    # (the square root of a rounding-sized eigenvalue, sqrt(eps) of the scale)
+    assert np.all(kc.radii_r <= np.sqrt(np.finfo(float).eps) * kc.radii_r0.max())
     assert np.all(kc.radii_r0 > 0)
     with pytest.raises(ValueError, match="degenerate"):
         kc.contains(dq)
@@ -275,7 +308,7 @@ def test_printed_tables_are_consistent_transcriptions():
         assert np.max(np.abs(np.sum(q[:, :4] * q[:, 4:], axis=1))) < 2e-4
     for s, lam in (("table5_sigma_r", "table5_lambda_r"), ("table5_sigma_r0", "table5_lambda_r0")):
         S = t[s].printed
-        np.testing.assert_array_equal(S, S.T)
+        np.testing.assert_array_equal(S, S.T)  # printed numbers, not computed: exactly symmetric
         # trace = sum of eigenvalues, to the rounding of six printed numbers
         assert abs(np.trace(S) - t[lam].printed.sum()) <= 6 * 0.005
 

@@ -477,7 +477,7 @@ def test_sample_has_the_requested_distribution(rng, group, side):
     assert samples.shape == (50_000,) + T.shape
     assert_mc(minus(group, T, samples, side), S)
     again = u.sample(T, S, 10, np.random.default_rng(7), side)
-    np.testing.assert_array_equal(again, u.sample(T, S, 10, 7, side))
+    np.testing.assert_array_equal(again, u.sample(T, S, 10, 7, side))  # same seed, same numbers
     assert u.sample(T, S, 0, rng, side).shape == (0,) + T.shape
 
 
@@ -485,10 +485,23 @@ def test_sample_with_a_singular_covariance(rng):
     T = element(rng, "SE3")
     S = np.zeros((6, 6))
     S[3:, 3:] = random_cov(rng, 3, 0.1)  # rotation only: the translation does not move
-    samples = u.sample(T, S, 1000, rng)
+    samples = u.sample(T, S, 20_000, rng)
     xi = se3.minus(T, samples)
-    np.testing.assert_allclose(xi[:, :3], 0.0, atol=1e-13)
-    assert np.all(np.std(xi[:, 3:], axis=0) > 0.03)
+    np.testing.assert_allclose(xi[:, :3], 0.0, atol=1e-13)  # rounding of T^-1 T Exp(0, phi)
+    # the samples have the covariance S itself, not that of its eigenvalues
+    assert_mc(xi[:, 3:], S[3:, 3:])
+    assert_mc_rejects(xi[:, 3:], np.diag(np.linalg.eigvalsh(S[3:, 3:])))
+    # rank 4 in directions that mix translation and rotation
+    A = rng.standard_normal((6, 4)) * 0.08
+    S4 = A @ A.T
+    xi = se3.minus(T, u.sample(T, S4, 20_000, rng))
+    assert_mc(xi, S4)
+    assert_mc_rejects(xi, np.diag(np.linalg.eigvalsh(S4)))
+    # nothing leaves the range of S4 but rounding: its zero eigenvalues come back as a few eps
+    # of the largest, the factor takes their roots, and a draw is at most ~6 standard normals
+    null = np.linalg.svd(A)[0][:, 4:]
+    eps_w = 6 * np.finfo(float).eps * np.linalg.eigvalsh(S4)[-1]
+    np.testing.assert_allclose(xi @ null, 0.0, atol=6 * np.sqrt(eps_w))
 
 
 @pytest.mark.parametrize("group", GROUPS)
@@ -552,6 +565,17 @@ def test_covariance_recovers_the_sampling_covariance(rng, group, side):
 # Mahalanobis distance and coverage
 
 
+def rounding_distance(T, S):
+    """The Mahalanobis distance rounding alone can put between T and T itself.
+
+    ``Log(T^-1 T)`` is the rounding of a product of 4x4 matrices: at most ~16 eps per entry of
+    size ``1 + |t|`` (a generous count of the operations), and the whitening divides it by at
+    most the smallest standard deviation of ``S``.
+    """
+    size = 1.0 + np.linalg.norm(T[:3, 3])
+    return 16 * np.finfo(float).eps * size * np.sqrt(6) / np.sqrt(np.linalg.eigvalsh(S)[0])
+
+
 def test_mahalanobis_is_the_whitened_norm(rng):
     T, S = element(rng, "SE3"), random_cov(rng, 6, 0.2)
     Ts = u.sample(T, S, 50, rng)
@@ -560,7 +584,9 @@ def test_mahalanobis_is_the_whitened_norm(rng):
     np.testing.assert_allclose(u.mahalanobis(Ts, T, S), expected, rtol=1e-10)
     # The distance does not depend on the side the covariance is written on.
     np.testing.assert_allclose(u.mahalanobis(Ts, T, u.to_left(T, S), "left"), expected, rtol=1e-10)
-    assert u.mahalanobis(T, T, S) == 0.0
+    # Log(T^-1 T) is rounding, a few eps per unit of |t| (its size depends on the BLAS kernel),
+    # and the distance divides it by at most the smallest standard deviation of S.
+    assert u.mahalanobis(T, T, S) <= rounding_distance(T, S)
 
 
 @pytest.mark.parametrize("group", GROUPS)
@@ -606,7 +632,7 @@ def test_gaussian_pose_wraps_the_functions(rng):
     np.testing.assert_allclose((a @ b.to_left()).cov, S, rtol=1e-10, atol=1e-14)
     np.testing.assert_allclose(a.inverse().cov, u.inverse(T1, S1)[1])
     assert a.sample(5, 1).shape == (5, 4, 4)
-    np.testing.assert_allclose(a.mahalanobis(T1), 0.0)
+    assert a.mahalanobis(T1) <= rounding_distance(T1, S1)
     with pytest.raises(ValueError, match="side"):
         u.GaussianPose(T1, S1, "up")
     with pytest.raises(ValueError, match="cov"):

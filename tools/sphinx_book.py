@@ -47,4 +47,20 @@ def setup(app):
     app.set_html_assets_policy("always")
     # sphinx-book-theme builds its header buttons at priority 501.
     app.connect("html-page-context", write_notebook, priority=500)
+    app.connect("builder-inited", _declare_parallel_safe)
     return {"parallel_read_safe": True, "parallel_write_safe": True}
+
+
+#: Extensions Jupyter Book always loads that do not declare themselves safe for parallel
+#: reading (Sphinx would then read, and execute, the notebooks one at a time), with why they are:
+#: sphinx_multitoc_numbering only renumbers sections from the merged environment after every
+#: document is read (TocTreeCollector.assign_section_numbers), in the main process either way;
+#: sphinx_jupyterbook_latex acts in LaTeX builds only (its transforms check the builder).
+PARALLEL_SAFE = ("sphinx_multitoc_numbering", "sphinx_jupyterbook_latex")
+
+
+def _declare_parallel_safe(app):
+    for name in PARALLEL_SAFE:
+        ext = app.extensions.get(name)
+        if ext is not None and ext.parallel_read_safe is None:
+            ext.parallel_read_safe = True
