@@ -19,16 +19,28 @@ def test_tex_refuses_what_is_not_latex():
         D.tex(sp.Symbol("x"))
 
 
-def test_show_typesets_latex_then_the_sympy_expression_then_the_tail():
+@pytest.fixture
+def shown(monkeypatch):
+    """What the helpers display, in order."""
+    out = []
+    monkeypatch.setattr(D, "_display", out.append)
+    return out
+
+
+def test_show_typesets_latex_then_the_sympy_expression_then_the_tail(shown):
     x = sp.Symbol("x")
-    shown = D.show(r"\Exp(x) = ", sp.exp(x) + 1, r"\quad (\Log)")
-    assert shown.data == r"\operatorname{Exp}(x) = e^{x} + 1\quad (\operatorname{Log})"
+    # Nothing returned: a cell ending in show(...) must not display the formula twice.
+    assert D.show(r"\Exp(x) = ", sp.exp(x) + 1, r"\quad (\Log)") is None
+    assert [m.data for m in shown] == [
+        r"\operatorname{Exp}(x) = e^{x} + 1\quad (\operatorname{Log})"]
     assert D.math(r"\sk(a)") == r"\operatorname{skew}(a)"
 
 
-def test_show_all_returns_what_it_displayed():
+def test_show_all_displays_each_object_in_order(shown):
     f = D.formula_from("taylor2023cartesian")("display.test", "a test", "slide 1", r"\Exp")
-    assert D.show_all(f, f) == (f, f)
+    g = D.formula_from("taylor2023cartesian")("display.test2", "another", "slide 2")
+    assert D.show_all(f, g) is None
+    assert shown == [f, g]
 
 
 def test_formula_from_fills_in_the_chapter_source_unless_told_otherwise():
@@ -38,3 +50,8 @@ def test_formula_from_fills_in_the_chapter_source_unless_told_otherwise():
     assert own["sources"] == [{"key": "taylor2023cartesian", "where": "slide 2"}]
     assert own["latex"] == r"\operatorname{Log}(X)"
     assert other["sources"] == [{"key": "gallo2022lie", "where": "eq. 5"}]
+
+
+def test_equation_puts_the_equals_sign_between_the_sides(shown):
+    D.equation(r"\Log(e^x)", sp.Symbol("x"))
+    assert [m.data for m in shown] == [r"\operatorname{Log}(e^x) = x"]

@@ -5,21 +5,22 @@ One place for the helpers every chapter used to define for itself:
 * :func:`tex` spells out the book's short operator names (``\\Exp``, ``\\Log``, ``\\Ad``,
   ``\\sk``) so that a chapter writes its LaTeX as compactly as its text;
 * :func:`show` displays ``latex`` followed by a sympy expression typeset by sympy, and a tail:
-  ``show(r"\\Exp(\\hat w) = ", R)`` shows the equation the cell derived;
+  ``show(r"\\Exp(\\hat w) = ", R)`` shows the equation the cell derived, and
+  :func:`equation` is the same with the ``=`` written for it;
 * :func:`show_all` displays formulas, verdicts and errata of :mod:`lielib.symbolic.check` one
   after another (each carries the record the verified-formulas and errata appendices read);
 * :func:`formula_from` gives a chapter its ``formula(id, name, where, latex)`` with the
   chapter's main source filled in.
 
-Outside IPython (a test, a script) :func:`show` and :func:`show_all` still return what they
-would display, so what a chapter shows can be tested.
+They return nothing: a cell that ends with ``show(...)`` shows the formula once, not once more
+as the cell's value. :func:`math` gives the LaTeX that :func:`show` displays.
 """
 
 import sympy as sp
 
 from . import check
 
-__all__ = ["SHORT", "tex", "math", "show", "show_all", "formula_from"]
+__all__ = ["SHORT", "tex", "math", "show", "equation", "show_all", "formula_from"]
 
 #: Short operator names the chapters write, and what MathJax is given.
 SHORT = {
@@ -62,22 +63,21 @@ def _display(obj):
 
 
 def show(latex, expr=None, tail="", short=None):
-    """Display ``latex``, then the sympy expression ``expr``, then ``tail`` as one formula.
-
-    Returns the ``IPython.display.Math`` object it displayed.
-    """
+    """Display ``latex``, then the sympy expression ``expr``, then ``tail`` as one formula."""
     from IPython.display import Math
 
-    shown = Math(math(latex, expr, tail, short))
-    _display(shown)
-    return shown
+    _display(Math(math(latex, expr, tail, short)))
+
+
+def equation(lhs, rhs, short=None):
+    """Display the equation ``lhs = rhs``: ``lhs`` LaTeX, ``rhs`` a sympy expression."""
+    show(lhs + " = ", rhs, short=short)
 
 
 def show_all(*objects):
-    """Display formulas, verdicts and errata one after another; return them as a tuple."""
+    """Display formulas, verdicts and errata one after another."""
     for obj in objects:
         _display(obj)
-    return objects
 
 
 def formula_from(source, short=None):
