@@ -55,10 +55,12 @@ parts:
               - file: book/appendices/api/euler
               - file: book/appendices/api/dual
               - file: book/appendices/api/dualquat
+              - file: book/appendices/api/screw
               - file: book/appendices/api/uncertainty
               - file: book/appendices/api/confidence
               - file: book/appendices/api/integrate
               - file: book/appendices/api/registration
               - file: book/appendices/api/posegraph
+              - file: book/appendices/api/estimation
               - file: book/appendices/api/interop
           - file: book/appendices/bibliography

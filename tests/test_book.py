@@ -152,7 +152,7 @@ def test_a_downloaded_notebook_runs_next_to_lielib(book_html, tmp_path, name):
 def test_the_api_reference_links_functions_to_their_derivations(book_html):
     api = book_html / "book" / "appendices" / "api"
     modules = ("so3", "se3", "quaternion", "euler", "dual", "dualquat", "uncertainty",
-               "confidence", "interop", "integrate", "frames", "registration", "posegraph")
+               "confidence", "interop", "integrate", "frames", "registration", "posegraph", "screw", "estimation")
     for m in modules:
         page = (api / f"{m}.html").read_text()
         assert f'id="module-lielib.{m}"' in page and 'class="sig-name descname"' in page
