@@ -21,17 +21,25 @@ def find():
     return None
 
 
+def apt_install(package, why):
+    """``apt-get install package`` when we may (root, apt-get); True if it ran."""
+    if os.geteuid() != 0 or not shutil.which("apt-get"):
+        return False
+    print(f"installing Debian's {package} {why}", flush=True)
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    subprocess.run(["apt-get", "update", "-qq"], check=True, env=env)
+    subprocess.run(["apt-get", "install", "-y", "-qq", package], check=True, env=env,
+                   stdout=subprocess.DEVNULL)
+    return True
+
+
 def ensure():
     """Install Debian's chromium when it is missing and we may; return its path or None."""
     path = find()
-    if path or os.geteuid() != 0 or not shutil.which("apt-get"):
-        return path
-    print("tools.browser: installing Debian's chromium for the page tests", flush=True)
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    subprocess.run(["apt-get", "update", "-qq"], check=True, env=env)
-    subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], check=True, env=env,
-                   stdout=subprocess.DEVNULL)
-    return find()
+    if path is None:
+        apt_install("chromium", "for the page tests")
+        path = find()
+    return path
 
 
 if __name__ == "__main__":

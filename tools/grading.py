@@ -366,14 +366,10 @@ def score(outcome, points):
 def ensure_bubblewrap():
     """Install Debian's bubblewrap when it is missing and we may (root, apt-get), as
     tools.browser installs chromium; return the path of bwrap or None."""
-    found = shutil.which("bwrap")
-    if found or os.geteuid() != 0 or not shutil.which("apt-get"):
-        return found
-    print("tools.grading: installing Debian's bubblewrap for the grader's sandbox", flush=True)
-    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    subprocess.run(["apt-get", "update", "-qq"], check=True, env=env)
-    subprocess.run(["apt-get", "install", "-y", "-qq", "bubblewrap"], check=True, env=env,
-                   stdout=subprocess.DEVNULL)
+    from tools import browser
+
+    if shutil.which("bwrap") is None:
+        browser.apt_install("bubblewrap", "for the grader's sandbox")
     return shutil.which("bwrap")
 
 
