@@ -148,26 +148,25 @@ def update_errors(g, X_plus, m, C):
     return errors
 
 
+def updated(name):
+    """The update case of ``name`` run through est.update, with its exact posterior N(m, C)."""
+    g, P, H, R, z = update_case(name)
+    m, C = posterior(P, H, R, z)
+    X_plus, P_plus = est.update(g["X"], P, z, np.zeros(len(z)), H, R)
+    return g, m, C, X_plus, P_plus
+
+
 @pytest.mark.parametrize("name", GROUPS)
 def test_update_posterior_error_matches_monte_carlo(name):
-    g, P, H, R, z = update_case(name)
-    d = len(z)
-    m, C = posterior(P, H, R, z)
-    X_plus, P_plus = est.update(g["X"], P, z, np.zeros(d), H, R)
-    errors = update_errors(g, X_plus, m, C)
-    check.covariance(F_UPD, errors, C, P_plus, seed=14)
-    e = errors(np.random.default_rng(15).multivariate_normal(np.zeros(d), C, 20_000))
-    zmax, zcrit = mean_z(e, P_plus)
-    assert zmax < zcrit, (zmax, zcrit)
+    g, m, C, X_plus, P_plus = updated(name)
+    check.covariance(F_UPD, update_errors(g, X_plus, m, C), C, P_plus, seed=14)
 
 
 @pytest.mark.parametrize("name", GROUPS)
 @pytest.mark.parametrize("variant", ["no reset", "Gallo (216)", "J_l"])
 def test_update_check_fails_without_the_right_reset(name, variant):
-    g, P, H, R, z = update_case(name)
-    d = len(z)
-    m, C = posterior(P, H, R, z)
-    X_plus, P_plus = est.update(g["X"], P, z, np.zeros(d), H, R)
+    g, m, C, X_plus, P_plus = updated(name)
+    d = len(m)
     J = est.reset_jacobian(g["X"], m)
     P_joseph = np.linalg.solve(J, np.linalg.solve(J, P_plus).T)       # undo the reset
     D = {"no reset": np.eye(d), "Gallo (216)": np.linalg.inv(g["ad"](g["exp"](m))),
@@ -177,16 +176,16 @@ def test_update_check_fails_without_the_right_reset(name, variant):
 
 
 @pytest.mark.parametrize("name", GROUPS)
-def test_update_correction_on_the_left_fails_the_mean(name):
-    g, P, H, R, z = update_case(name)
-    d = len(z)
-    m, C = posterior(P, H, R, z)
-    X_plus, P_plus = est.update(g["X"], P, z, np.zeros(d), H, R)
-    X_left = g["exp"](m) @ g["X"]
-    e = update_errors(g, X_left, m, C)(np.random.default_rng(15).multivariate_normal(
-        np.zeros(d), C, 20_000))
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_update_error_has_zero_mean_only_with_the_correction_on_the_right(name, side):
+    """X Exp(dx), as derived, leaves an error of mean zero; Exp(dx) X (the correction on the
+    left) leaves it off centre, and the same mean test rejects it."""
+    g, m, C, X_plus, P_plus = updated(name)
+    X_corrected = X_plus if side == "right" else g["exp"](m) @ g["X"]
+    e = update_errors(g, X_corrected, m, C)(np.random.default_rng(15).multivariate_normal(
+        np.zeros(len(m)), C, 20_000))
     zmax, zcrit = mean_z(e, P_plus)
-    assert zmax > zcrit
+    assert (zmax < zcrit) == (side == "right"), (zmax, zcrit)
 
 
 def test_gain_and_joseph_match_the_posterior():

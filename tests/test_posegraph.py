@@ -326,45 +326,46 @@ def gtsam_lm(G):
     return between, np.stack([result.atPose3(int(k)).matrix() for k in G.ids])
 
 
-@pytest.mark.parametrize("method", ["lm", "gn"])
-def test_optimize_matches_gtsam(method):
-    path = gtsam.findExampleDataFile("pose3example-grid.txt")
-    G = pg.read(path)
-    rng = np.random.default_rng(RNG_SEED + 5)
-    start = G.poses @ se3.exp(0.05 * rng.standard_normal((len(G), 6)))
+def disturbed_grid(seed, scale):
+    """GTSAM's pose3example-grid started from its poses moved by Exp(scale N(0, I)), pose 0 kept."""
+    G = pg.read(gtsam.findExampleDataFile("pose3example-grid.txt"))
+    rng = np.random.default_rng(seed)
+    start = G.poses @ se3.exp(scale * rng.standard_normal((len(G), 6)))
     start[0] = G.poses[0]
-    G = pg.PoseGraph(start, G.ids, G.edges)
+    return pg.PoseGraph(start, G.ids, G.edges)
+
+
+@pytest.mark.parametrize("method, jacobian, seed, scale", [
+    ("lm", "J_r^-1", RNG_SEED + 5, 0.05),
+    ("gn", "J_r^-1", RNG_SEED + 5, 0.05),
+    # J_l^-1 in place of J_r^-1: the steps are wrong and GN stalls above the minimum
+    ("gn", "J_l^-1 (wrong)", RNG_SEED + 6, 0.3),
+], ids=["lm", "gn", "gn-wrong-jacobian"])
+def test_optimize_reaches_the_gtsam_minimum_only_with_the_right_jacobian(
+        method, jacobian, seed, scale, monkeypatch):
+    G = disturbed_grid(seed, scale)
+    between, X_gtsam = gtsam_lm(G)
+    right = jacobian == "J_r^-1"
+    if not right:
+        monkeypatch.setattr(pg.se3, "jac_right_inv", se3.jac_left_inv)
     history = []
     X = pg.optimize(G, method, history=history, rtol=1e-12)
-    between, X_gtsam = gtsam_lm(G)
-    # pose 0 is never touched: copied, not computed
-    np.testing.assert_array_equal(X[0], G.poses[0])
     c, c_gtsam = pg.cost(G, X), between.error(gtsam_values(G, X_gtsam))
     assert abs(c - between.error(gtsam_values(G, X))) <= 1e-10 * c
-    # both at the same minimum: costs to 1e-9 relative, poses to 1e-6 (the minimum's
-    # conditioning with information 1e4 turns 1e-12 in cost into ~1e-7 in the poses)
-    assert abs(c - c_gtsam) <= 1e-9 * c_gtsam
+    # both at the same minimum: costs to 1e-9 relative (the wrong Jacobian must miss it)
+    assert (abs(c - c_gtsam) <= 1e-9 * c_gtsam) == right, (c, c_gtsam)
+    if not right:
+        return
+    # pose 0 is never touched: copied, not computed
+    np.testing.assert_array_equal(X[0], G.poses[0])
+    # poses to 1e-6 (the minimum's conditioning with information 1e4 turns 1e-12 in cost
+    # into ~1e-7 in the poses)
     np.testing.assert_allclose(X, X_gtsam, atol=1e-6)
     costs = [h["cost"] for h in history]
     assert costs[0] == pytest.approx(pg.cost(G)) and costs[-1] == pytest.approx(c)
     assert len(history) >= 3 and all(h["tries"] >= 1 for h in history[1:])
     if method == "lm":
         assert all(b <= a for a, b in zip(costs, costs[1:]))   # LM never goes up
-
-
-def test_optimize_wrong_jacobian_does_not_reach_the_minimum(monkeypatch):
-    """With J_l^-1 in place of J_r^-1 the steps are wrong and GN stalls above the minimum."""
-    path = gtsam.findExampleDataFile("pose3example-grid.txt")
-    G = pg.read(path)
-    rng = np.random.default_rng(RNG_SEED + 6)
-    start = G.poses @ se3.exp(0.3 * rng.standard_normal((len(G), 6)))
-    start[0] = G.poses[0]
-    G = pg.PoseGraph(start, G.ids, G.edges)
-    best = pg.cost(G, pg.optimize(G, "lm", rtol=1e-12))
-    monkeypatch.setattr(pg.se3, "jac_right_inv", se3.jac_left_inv)
-    G2 = pg.PoseGraph(start, G.ids, G.edges)
-    wrong = pg.cost(G2, pg.optimize(G2, "gn", max_iterations=20, rtol=1e-12))
-    assert wrong > best * (1 + 1e-6)
 
 
 def test_optimize_rejects_bad_arguments():
