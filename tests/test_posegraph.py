@@ -365,7 +365,12 @@ def test_optimize_reaches_the_gtsam_minimum_only_with_the_right_jacobian(
     assert costs[0] == pytest.approx(pg.cost(G)) and costs[-1] == pytest.approx(c)
     assert len(history) >= 3 and all(h["tries"] >= 1 for h in history[1:])
     if method == "lm":
-        assert all(b <= a for a, b in zip(costs, costs[1:]))   # LM never goes up
+        # LM never goes up. It accepts a step on the cost that normal_equations sums, the
+        # history holds cost()'s sum of the same 44 nonnegative terms: two roundings of one
+        # sum, apart by the order of (edges) x eps relative, allowed twice over (seen:
+        # a rise of 1.8e-15 under OPENBLAS_CORETYPE=Prescott).
+        rounding = 2 * len(G.edges) * EPS
+        assert all(b <= a * (1 + rounding) for a, b in zip(costs, costs[1:]))
 
 
 def test_optimize_rejects_bad_arguments():
