@@ -197,3 +197,55 @@ def test_the_chapters_not_yet_split_still_fail_the_toggle_rule():
     """NOT_YET is kept honest: a chapter that passes must leave the list."""
     for name in NOT_YET:
         assert hidden_derivations((BOOK / name).read_text()), f"{name} passes: remove it"
+
+
+# The other half of the rule: a cell in view holds no checking plumbing. A visible cell that
+# calls a verdict-producing check (check.identity, agree, jacobian, covariance, series,
+# replicates, erratum, refute_identity, refute_value) shows the machinery the toggle is for.
+# check.formula (the statement), check.unit (an assumption) and check.first_order (whose
+# residual a derivation may display) may stay in view.
+PLUMBING = {"identity", "agree", "jacobian", "covariance", "series", "replicates", "erratum",
+            "refute_identity", "refute_value"}
+# Chapters that still show plumbing in view (strict, as NOT_YET): the earlier split of the
+# pilot and Part III moved derivations into view but left some checks there; Part IV is being
+# reworked by another engineer this session.
+PLUMBING_IN_VIEW = {"part1/rotations-about-an-axis.md", "part3/confidence-regions.md",
+                    "part3/gaussian-lie-groups.md", "part3/kinematic-chains.md",
+                    "part3/registration.md", "part3/small-transformations.md",
+                    "part4/gauss-newton.md", "part4/kalman-filtering.md"}
+
+
+def plumbing_in_view(text):
+    """(line of the cell, check functions it calls) of every visible cell that checks."""
+    found = []
+    for line, tags, source in code_cells(text):
+        if {"hide-input", "remove-input", "remove-cell"} & set(tags):
+            continue
+        code = "\n".join(x for x in source.splitlines()
+                         if not x.lstrip().startswith(("%", "!")))
+        called = sorted({name for _, owner, name in _calls(ast.parse(code))
+                         if owner == "check" and name in PLUMBING})
+        if called:
+            found.append((line, called))
+    return found
+
+
+def test_the_plumbing_rule_sees_a_check_in_view():
+    cell = "```{code-cell} ipython3\n%s\n```\n"
+    assert plumbing_in_view(cell % "display(f, check.identity(f, R.T * R, I3))") == [
+        (1, ["identity"])]
+    assert plumbing_in_view(cell % "f = check.formula('a', 'b', 'c', 'd')\n"
+                                   "v = check.first_order(f, lhs, rhs, [a])") == []
+    hidden = cell % ":tags: [hide-input]\ncheck.agree(f, R, [n], fn, CASES)"
+    assert plumbing_in_view(hidden) == []
+    assert plumbing_in_view(SPLIT) == []
+
+
+@pytest.mark.parametrize("chapter", CHAPTERS, ids=lambda p: str(p.relative_to(BOOK)))
+def test_no_checking_plumbing_is_in_view(chapter):
+    name = str(chapter.relative_to(BOOK))
+    found = plumbing_in_view(chapter.read_text())
+    if name in PLUMBING_IN_VIEW:
+        assert found, f"{name} has no check in view any more: remove it from PLUMBING_IN_VIEW"
+        pytest.xfail(f"{name} still shows {len(found)} checking cells in view")
+    assert not found, f"{len(found)} visible cells call checks (cell line, calls): {found[:5]}"
