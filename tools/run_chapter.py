@@ -3,22 +3,47 @@
     python -m tools.run_chapter book/part3/small-transformations.md [--out executed.ipynb]
 
 Fails with the cell's traceback when a cell raises, so an author can iterate on one chapter.
+It then reports the kernel time: the CPU seconds the kernel process used (user + system, from
+its own getrusage, asked for after the last cell) and the wall seconds its cells took. On a
+shared machine the wall time grows with the load and the CPU time much less, so both are given.
 """
 
 import argparse
 import sys
+from datetime import datetime
 from pathlib import Path
 
 import jupytext
 import nbclient
+import nbformat
+
+# Run in the kernel after the chapter's last cell; not part of the chapter.
+_CPU_PROBE = ("import resource as _resource\n"
+              "_usage = _resource.getrusage(_resource.RUSAGE_SELF)\n"
+              "print(_usage.ru_utime + _usage.ru_stime)")
+
+
+def _seconds(start, end):
+    parse = lambda s: datetime.fromisoformat(s.replace("Z", "+00:00"))  # noqa: E731
+    return (parse(end) - parse(start)).total_seconds()
 
 
 def run(path, out=None, timeout=600):
+    """The executed notebook of the chapter at ``path``, with ``nb.metadata["kernel_time"]``
+    = {"cpu": CPU seconds of the kernel process, "cells": wall seconds of its cells}."""
     path = Path(path).resolve()
     nb = jupytext.read(path)
+    nb.cells.append(nbformat.v4.new_code_cell(_CPU_PROBE))
     client = nbclient.NotebookClient(nb, timeout=timeout, kernel_name="python3",
+                                     record_timing=True,
                                      resources={"metadata": {"path": str(path.parent)}})
     client.execute()
+    probe = nb.cells.pop()
+    cpu = float("".join(o.get("text", "") for o in probe.outputs).split()[-1])
+    cells = sum(_seconds(c.metadata.execution["iopub.execute_input"],
+                         c.metadata.execution["shell.execute_reply"])
+                for c in nb.cells if "iopub.execute_input" in c.metadata.get("execution", {}))
+    nb.metadata["kernel_time"] = {"cpu": cpu, "cells": cells}
     if out:
         jupytext.write(nb, out)
     return nb
@@ -30,8 +55,10 @@ if __name__ == "__main__":
     parser.add_argument("--out")
     args = parser.parse_args()
     try:
-        run(args.chapter, args.out)
+        executed = run(args.chapter, args.out)
     except nbclient.exceptions.CellExecutionError as err:
         print(err, file=sys.stderr)
         sys.exit(1)
-    print(f"{args.chapter}: every cell ran")
+    took = executed.metadata["kernel_time"]
+    print(f"{args.chapter}: every cell ran; kernel CPU {took['cpu']:.1f} s, "
+          f"cells {took['cells']:.1f} s of wall time")
