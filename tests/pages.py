@@ -21,14 +21,30 @@ ARGS = [
 
 LOCAL_SCHEMES = ("file:", "data:", "blob:", "about:")
 
-# What a page reports after MathJax and the scenes have run.
-PROBE = """() => {
+# What a page reports once MathJax has typeset it: formulas left as TeX, TeX errors, and TeX
+# outside any formula in the text a reader sees (a paragraph that Markdown broke in the middle
+# of a formula, e.g. at a line that begins with "+ ", which starts a list).
+PROBE = """async (marks) => {
+  if (window.MathJax && MathJax.startup && MathJax.startup.promise) {
+    await MathJax.startup.promise;
+  }
   const math = Array.from(document.querySelectorAll('.math'));
   const raw = math.filter(e => !e.querySelector('mjx-container')).map(e => e.textContent.slice(0, 80));
   const errors = Array.from(document.querySelectorAll('mjx-merror')).map(e => e.textContent.slice(0, 80));
+  const walk = document.createTreeWalker(document.body, NodeFilter.SHOW_TEXT);
+  const code = 'pre, code, script, style, textarea, .math, mjx-container';
+  while (walk.nextNode()) {
+    const text = walk.currentNode.textContent;
+    if (marks.some(m => text.includes(m)) && !walk.currentNode.parentElement.closest(code)) {
+      raw.push(text.trim().slice(0, 80));
+    }
+  }
   return {math: math.length, raw: raw, tex_errors: errors,
           scenes: document.querySelectorAll('iframe.lielib-scene').length};
 }"""
+
+#: Marks of TeX that only a formula that MathJax did not typeset leaves in a page's text.
+RAW_TEX = ("\\frac", "\\begin{", "\\mathbf", "\\operatorname", "$$")
 
 # Inside a scene's frame: does its canvas hold a live WebGL context?
 WEBGL = """() => {
@@ -95,7 +111,7 @@ class Browser:
         page.on("pageerror", lambda e: None if harmless(str(e)) else report.js_errors.append(str(e)))
         page.goto(path.resolve().as_uri(), wait_until="load")
         page.wait_for_timeout(settle_ms)
-        probe = page.evaluate(PROBE)
+        probe = page.evaluate(PROBE, list(RAW_TEX))
         report.math, report.raw_tex, report.tex_errors = probe["math"], probe["raw"], probe["tex_errors"]
         for frame in page.frames[1:]:
             if frame.frame_element().get_attribute("class") and "lielib-scene" in (

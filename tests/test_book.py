@@ -88,12 +88,21 @@ def test_pages_render_in_a_real_browser(book_html, chromium, tmp_path):
 
 
 def test_the_page_test_catches_raw_tex_and_network(chromium, tmp_path):
-    """The page test itself fails where it should: no MathJax, and a remote script."""
+    """The page test itself fails where it should: no MathJax, TeX that Markdown cut out of its
+    formula, and a remote script; TeX in code is no fault."""
     page = tmp_path / "bad.html"
     page.write_text('<html><body><span class="math">\\(x^2\\)</span>'
                     '<script src="https://cdn.example.invalid/x.js"></script></body></html>')
     report = chromium.open(page, settle_ms=300)
     assert report.raw_tex and report.network
+    cut = tmp_path / "cut.html"
+    cut.write_text('<html><body><p>held constant: $\\mathbf x_k = F</p><ul><li>G$</li></ul>'
+                   '<pre>latex=r"\\frac{a}{b}"</pre></body></html>')
+    assert chromium.open(cut, settle_ms=300).raw_tex == ["held constant: $\\mathbf x_k = F"]
+    code = tmp_path / "code.html"
+    code.write_text('<html><body><pre>latex=r"\\frac{a}{b}"</pre><code>\\mathbf</code></body>'
+                    '</html>')
+    assert chromium.open(code, settle_ms=300).raw_tex == []
 
 
 # -- reading the book: the map, the navigation, the notebooks, the API reference --------------

@@ -61,3 +61,17 @@ def test_the_checks_of_the_pdf_can_fail(printed, tmp_path):
     blank = tmp_path / "blank.pdf"
     writer.write(blank)
     assert any("carries no page number" in f for f in pdf.problems(blank, chapters))
+
+
+def test_raw_tex_in_prose_is_named_and_tex_in_code_is_not(tmp_path):
+    """TeX on paper is a fault in prose (a formula that was not typeset) and none in code (a
+    formula's LaTeX source in a cell)."""
+    if browser.find() is None:
+        pytest.skip("NO CHROMIUM: the PDF is printed by Debian's chromium")
+    found = {}
+    for name, body in [("prose", "<p>the sums are $\\frac{1}{2}$ and</p>"),
+                       ("code", '<pre style="font-family: monospace">latex=r"\\frac{1}{2}"</pre>')]:
+        target = tmp_path / f"{name}.pdf"
+        pdf._print_html(f'<!doctype html><meta charset="utf-8">{body}', target)
+        found[name] = [f for f in pdf.problems(target, []) if "raw TeX" in f]
+    assert found == {"prose": ["page 1: raw TeX '\\\\frac'"], "code": []}

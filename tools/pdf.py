@@ -32,9 +32,15 @@ HTML = ROOT / "_build" / "html"
 OUT = ROOT / "_build" / "pdf" / "book.pdf"
 MARGIN = {"top": "16mm", "bottom": "18mm", "left": "16mm", "right": "16mm"}
 SCENE_WAIT_MS = 4000  # a scene's viewer loads its bundle and renders its first frame
+# Software WebGL on a loaded 2-core machine took 61 s for the first of six scenes on one page.
+SHOT_TIMEOUT_MS = 300_000
 
 # What a printed page does not need, and code that must wrap rather than be cut at the margin.
+# The theme prints the page's title as plain text above the article ("F_{0,n}" as TeX) and hides
+# the article's own heading; the printed book shows the article's heading, typeset by MathJax.
 PRINT_CSS = """
+#jb-print-docs-body > h1 { display: none !important; }
+.bd-main .bd-content .bd-article h1:first-of-type { display: block !important; }
 .bd-header, .bd-sidebar-primary, .bd-sidebar-secondary, .bd-footer, .bd-footer-article,
 .prev-next-area, .header-article, #pst-back-to-top, .bd-header-announcement,
 .search-button-field, .theme-switch-button, .article-header-buttons { display: none !important; }
@@ -63,12 +69,15 @@ SWAP_SCENE = """([index, data, where]) => {
   img.after(cap);
 }"""
 
-MATH_DONE = """async () => {
-  if (window.MathJax && MathJax.startup && MathJax.startup.promise) {
-    await MathJax.startup.promise;
-  }
-  return document.querySelectorAll('.math:not(:has(mjx-container))').length;
+# A page's title, and its text outside the formulas.
+TITLE = """() => {
+  const h = document.querySelector('article h1') || document.querySelector('h1');
+  if (!h) return ['', ''];
+  const bare = h.cloneNode(true);
+  bare.querySelectorAll('.math, mjx-container').forEach(e => e.remove());
+  return [h.textContent, bare.textContent];
 }"""
+
 
 
 def reading_order(html_dir):
@@ -114,10 +123,11 @@ def _part_of(page, html_dir):
 
 
 def print_pages(pages, html_dir, folder):
-    """Print every page to its own PDF; return [(page, pdf path, title, figures)]."""
+    """Print every page to its own PDF; return [(page, pdf path, title, figures, words)], words
+    being the title's text outside its formulas (MathJax's glyphs print as no text)."""
     from playwright.sync_api import sync_playwright
 
-    from tests.pages import ARGS
+    from tests.pages import ARGS, PROBE, RAW_TEX
 
     out = []
     with sync_playwright() as p:
@@ -127,30 +137,29 @@ def print_pages(pages, html_dir, folder):
         for k, page_path in enumerate(pages):
             page = context.new_page()
             page.goto(page_path.as_uri(), wait_until="load")
-            raw = page.evaluate(MATH_DONE)
+            raw = page.evaluate(PROBE, list(RAW_TEX))["raw"]
             if raw:
-                raise RuntimeError(f"{page_path}: {raw} formulas were not typeset by MathJax")
+                raise RuntimeError(f"{page_path}: TeX that MathJax did not typeset: {raw[:3]}")
             frames = page.query_selector_all("iframe.lielib-scene")
             if frames:
                 page.wait_for_timeout(SCENE_WAIT_MS)
             shots = []
             for frame in frames:
                 frame.scroll_into_view_if_needed()
-                png = frame.screenshot(type="png")
+                png = frame.screenshot(type="png", timeout=SHOT_TIMEOUT_MS)
                 shots.append("data:image/png;base64," + base64.b64encode(png).decode())
             rel = page_path.relative_to(html_dir).as_posix()
             for i, data in reversed(list(enumerate(shots))):
                 page.evaluate(SWAP_SCENE, [i, data, f"{rel} in the HTML book"])
             page.add_style_tag(content=PRINT_CSS)
             page.emulate_media(media="print")
-            title = page.evaluate("() => (document.querySelector('article h1') || "
-                                  "document.querySelector('h1') || {}).textContent || ''")
-            title = title.replace("#", "").strip()
+            title, words = page.evaluate(TITLE)
+            title, words = title.replace("#", "").strip(), words.replace("#", "").strip()
             figures = page.evaluate("() => document.querySelectorAll('article img').length")
             target = Path(folder) / f"{k:03d}.pdf"
             page.pdf(path=str(target), format="A4", margin=MARGIN, print_background=True)
             page.close()
-            out.append((page_path, target, title, figures))
+            out.append((page_path, target, title, figures, words))
         b.close()
     return out
 
@@ -159,7 +168,7 @@ def assemble(printed, parts, out):
     """One PDF: the table of contents, the pages, page numbers, links and the outline."""
     from pypdf import PdfReader, PdfWriter
 
-    readers = [PdfReader(str(pdf)) for _, pdf, _, _ in printed]
+    readers = [PdfReader(str(pdf)) for _, pdf, *_ in printed]
     counts = [len(r.pages) for r in readers]
     with tempfile.TemporaryDirectory() as tmp:
         toc_pages = 1
@@ -187,7 +196,7 @@ def assemble(printed, parts, out):
                 pg.merge_page(stamps.pages[i])
         _link_toc(writer, toc_pdf, printed, starts)
         parent, current = None, None
-        for (page, _, title, _), part, start in zip(printed, parts, starts):
+        for (page, _, title, *_), part, start in zip(printed, parts, starts):
             if part and part != current:
                 parent = writer.add_outline_item(title=part, page_number=start)
                 current = part
@@ -202,7 +211,7 @@ def assemble(printed, parts, out):
 
 def _toc_document(printed, parts, starts):
     lines, current = [], None
-    for (_, _, title, _), part, start in zip(printed, parts, starts):
+    for (_, _, title, *_), part, start in zip(printed, parts, starts):
         if part and part != current:
             lines.append(f'<div class="part">{html.escape(part)}</div>')
             current = part
@@ -254,7 +263,7 @@ def _link_toc(writer, toc_pdf, printed, starts):
     from pypdf.annotations import Link
 
     reader = PdfReader(str(toc_pdf))
-    targets = {title: start for (_, _, title, _), start in zip(printed, starts)}
+    targets = {title: start for (_, _, title, *_), start in zip(printed, starts)}
     for index, pg in enumerate(reader.pages):
         found = []
 
@@ -284,27 +293,42 @@ def build(html_dir=HTML, out=OUT):
     parts = [_part_of(p, html_dir) for p in pages]
     with tempfile.TemporaryDirectory() as tmp:
         printed = print_pages(pages, html_dir, tmp)
-        counts = [len(PdfReader(str(pdf)).pages) for _, pdf, _, _ in printed]
+        counts = [len(PdfReader(str(pdf)).pages) for _, pdf, *_ in printed]
         total = assemble(printed, parts, out)
     first = total - sum(counts)
     chapters = []
-    for (page, _, title, figures), n in zip(printed, counts):
+    for (page, _, title, figures, words), n in zip(printed, counts):
         chapters.append({"page": page.relative_to(html_dir).as_posix(), "title": title,
-                         "first": first, "pages": n, "figures": figures})
+                         "words": words, "first": first, "pages": n, "figures": figures})
         first += n
     out.with_suffix(".json").write_text(json.dumps({"pages": total, "chapters": chapters},
                                                    indent=1) + "\n")
     return total, len(printed), time.monotonic() - start
 
 
-#: Marks of TeX that MathJax did not typeset.
-RAW_TEX = ("\\frac", "\\begin{", "\\mathbf", "\\operatorname", "$$")
+#: Names that monospace (code) fonts carry: DejaVu Sans Mono, Liberation Mono, Courier.
+MONOSPACE = ("Mono", "Courier")
+
+
+def _prose(pg):
+    """A page's text outside code: code is printed in a monospace font and may well hold TeX
+    (the source of a formula's LaTeX), prose never should."""
+    runs = []
+
+    def visit(text, cm, tm, font, size):
+        name = str(font.get("/BaseFont", "")) if font is not None else ""
+        if not any(mark in name for mark in MONOSPACE):
+            runs.append(text)
+    pg.extract_text(visitor_text=visit)
+    return unicodedata.normalize("NFKC", "".join(runs))
 
 
 def problems(pdf_path, chapters):
     """What is wrong with a printed book: chapters missing from the outline or the text, raw
     TeX, a chapter with fewer images than figures, pages without a number."""
     from pypdf import PdfReader
+
+    from tests.pages import RAW_TEX
 
     reader = PdfReader(str(pdf_path))
     found = []
@@ -322,16 +346,17 @@ def problems(pdf_path, chapters):
     for c in chapters:
         if (c["title"], c["first"]) not in titles:
             found.append(f"no outline entry for {c['title']!r} at page {c['first'] + 1}")
-        span = texts[c["first"]:c["first"] + c["pages"]]
-        flat = " ".join(" ".join(t.split()) for t in span)
-        if " ".join(c["title"].split()) not in flat:
+        # Without any white space: a long title breaks its line after a hyphen ("Gauss-").
+        flat = "".join("".join(texts[c["first"]:c["first"] + c["pages"]]).split())
+        if "".join(c.get("words", c["title"]).split()) not in flat:
             found.append(f"the title {c['title']!r} is not in the text of its pages")
         images = sum(len(pg.images) for pg in reader.pages[c["first"]:c["first"] + c["pages"]])
         if images < c["figures"]:
             found.append(f"{c['page']}: {c['figures']} figures but {images} images printed")
-    for i, text in enumerate(texts):
+    for i, pg in enumerate(reader.pages):
+        prose = _prose(pg)
         for mark in RAW_TEX:
-            if mark in text:
+            if mark in prose:
                 found.append(f"page {i + 1}: raw TeX {mark!r}")
     numbered = chapters[0]["first"] if chapters else 0
     for i, text in enumerate(texts[numbered:], start=numbered):
