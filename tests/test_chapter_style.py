@@ -67,7 +67,7 @@ CALCULUS_METHODS = {"diff", "series", "limit", "integrate", "doit", "jacobian"}
 SYMBOLIC_CHECKS = {"identity", "series", "first_order"}
 # Chapters not yet split this way (strict: the test fails once one of them passes, so the entry
 # is removed then). Part IV is being reworked by another engineer this session.
-NOT_YET = {"part4/integration.md"}
+NOT_YET: set[str] = set()
 
 
 def code_cells(text):
@@ -207,12 +207,10 @@ def test_the_chapters_not_yet_split_still_fail_the_toggle_rule():
 PLUMBING = {"identity", "agree", "jacobian", "covariance", "series", "replicates", "erratum",
             "refute_identity", "refute_value"}
 # Chapters that still show plumbing in view (strict, as NOT_YET): the earlier split of the
-# pilot and Part III moved derivations into view but left some checks there; Part IV is being
-# reworked by another engineer this session.
+# pilot and Part III moved derivations into view but left some checks there.
 PLUMBING_IN_VIEW = {"part1/rotations-about-an-axis.md", "part3/confidence-regions.md",
                     "part3/gaussian-lie-groups.md", "part3/kinematic-chains.md",
-                    "part3/registration.md", "part3/small-transformations.md",
-                    "part4/gauss-newton.md", "part4/kalman-filtering.md"}
+                    "part3/small-transformations.md"}
 
 
 def plumbing_in_view(text):
