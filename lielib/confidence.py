@@ -49,6 +49,7 @@ __all__ = [
     "ellipsoid_surface", "mahalanobis2", "displacements_from_dual_rodrigues",
     "KinematicConfidence", "kinematic_confidence",
     "rtcl_parameters", "rtcl_covariance", "RTCL", "rtcl", "region_coverage", "REGIONS",
+    "predictive_coverage", "fitted_coverage_sd", "coverage_spread", "coverage_band",
     "load_yu2023_table1", "yu2023_dual_quaternions", "yu2023_poses", "yu2023_parameters",
     "PrintedTable", "load_yu2023_tables",
     "Conventions", "YU2023_CONVENTIONS", "PAPER_CONVENTIONS", "CONVENTION_OPTIONS",
@@ -527,6 +528,75 @@ def region_coverage(fit, test, level=0.95, side="right", conventions=None):
     d = uncertainty.mahalanobis(T_test, M[..., None, :, :], S[..., None, :, :])
     out["se3"] = d ** 2 <= a6 ** 2
     return {k: np.mean(out[k], axis=-1) for k in REGIONS}
+
+
+# -- how far a fitted region's coverage strays ---------------------------------------------------
+def _fit_size(level, dof, n_fit, ddof):
+    confidence_scale(level, dof)                       # validates level and dof
+    n_fit, ddof = int(n_fit), int(ddof)
+    if ddof not in (0, 1):
+        raise ValueError(f"ddof must be 0 (second moments / n) or 1 (/ (n - 1)), got {ddof!r}")
+    if n_fit <= dof:
+        raise ValueError(f"n_fit must exceed dof = {dof} for a regular covariance, got {n_fit}")
+    return level, int(dof), n_fit, n_fit - ddof
+
+
+def predictive_coverage(level, dof, n_fit, ddof=1):
+    """Probability that a new draw lies in the ``level`` region fitted to ``n_fit`` Gaussian draws.
+
+    The region ``(x - xbar)^T S^-1 (x - xbar) <= chi2_dof(level)`` with the sample mean ``xbar``
+    and ``S = sum_i (x_i - xbar)(x_i - xbar)^T / m``, ``m = n_fit - ddof``. For a new draw ``x``,
+    ``x - xbar ~ N(0, (1 + 1/n) Sigma)`` independently of ``S``, so its squared distance is
+    Hotelling's ``T^2 = m (n + 1) d / (n (n - d)) F_{d, n-d}`` and the coverage (averaged over
+    the fits) is ``P(F_{d,n-d} <= alpha^2 n (n - d) / (m (n + 1) d))``.
+    """
+    level, d, n, m = _fit_size(level, dof, n_fit, ddof)
+    a2 = stats.chi2.ppf(level, d)
+    return float(stats.f.cdf(a2 * n * (n - d) / (m * (n + 1) * d), d, n - d))
+
+
+def fitted_coverage_sd(level, dof, n_fit, ddof=1):
+    """Standard deviation, from fit to fit, of the true coverage of a region fitted to ``n_fit`` draws.
+
+    Whitened by the true covariance, the fitted one is ``W = I + E``; to first order a new draw
+    lies in the region when ``|y|^2 <= alpha^2 (1 + u^T E u)`` (``u`` its direction, uniform), so
+    the coverage is ``F_d(alpha^2) + alpha^2 f_d(alpha^2) tr(E) / d`` (the mean's error enters
+    at second order only, the region being symmetric). ``m W`` is Wishart(I, n - 1), so
+    ``m tr W ~ chi2_{d (n-1)}`` and ``Var tr E = 2 d (n - 1) / m^2``: the standard deviation is
+    ``alpha^2 f_d(alpha^2) sqrt(2 (n - 1) / d) / m``, ``f_d`` the chi-square density.
+    """
+    level, d, n, m = _fit_size(level, dof, n_fit, ddof)
+    a2 = stats.chi2.ppf(level, d)
+    return float(a2 * stats.chi2.pdf(a2, d) * math.sqrt(2.0 * (n - 1) / d) / m)
+
+
+def coverage_spread(level, dof, n_fit, n_test, ddof=1):
+    """Standard deviation of the share of ``n_test`` new draws inside a region fitted to ``n_fit``.
+
+    Given the region, the count is binomial (variance ``C (1 - C) / n_test``, ``C`` near
+    :func:`predictive_coverage`); the region's own coverage varies from fit to fit by
+    :func:`fitted_coverage_sd`; the two add as variances (total variance, the test draws being
+    independent of the fit).
+    """
+    p = predictive_coverage(level, dof, n_fit, ddof)
+    n_test = int(n_test)
+    if n_test < 1:
+        raise ValueError(f"n_test must be a positive count, got {n_test}")
+    return float(math.sqrt(p * (1 - p) / n_test + fitted_coverage_sd(level, dof, n_fit, ddof) ** 2))
+
+
+def coverage_band(level, dof, n_fit, n_test, ddof=1, alpha=1e-6):
+    """``(lo, hi)``: the share of ``n_test`` new draws a right fitted region stays within.
+
+    :func:`predictive_coverage` plus or minus ``z`` times :func:`coverage_spread`, ``z`` the
+    normal quantile at two-sided ``alpha`` (the share is a sum of many small independent terms;
+    divide ``alpha`` by the number of comparisons made, Bonferroni). A share outside says the
+    region is not the right Gaussian region in its own coordinates, or the draws not Gaussian.
+    """
+    z = stats.norm.isf(float(alpha) / 2)
+    p = predictive_coverage(level, dof, n_fit, ddof)
+    s = coverage_spread(level, dof, n_fit, n_test, ddof)
+    return p - z * s, p + z * s
 
 
 # -- the paper's data ----------------------------------------------------------------------------
