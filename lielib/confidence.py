@@ -50,6 +50,7 @@ __all__ = [
     "KinematicConfidence", "kinematic_confidence",
     "rtcl_parameters", "rtcl_covariance", "RTCL", "rtcl", "region_coverage", "REGIONS",
     "predictive_coverage", "fitted_coverage_sd", "coverage_spread", "coverage_band",
+    "coverage_sample_size",
     "load_yu2023_table1", "yu2023_dual_quaternions", "yu2023_poses", "yu2023_parameters",
     "PrintedTable", "load_yu2023_tables",
     "Conventions", "YU2023_CONVENTIONS", "PAPER_CONVENTIONS", "CONVENTION_OPTIONS",
@@ -597,6 +598,31 @@ def coverage_band(level, dof, n_fit, n_test, ddof=1, alpha=1e-6):
     p = predictive_coverage(level, dof, n_fit, ddof)
     s = coverage_spread(level, dof, n_fit, n_test, ddof)
     return p - z * s, p + z * s
+
+
+
+def coverage_sample_size(level, dof, resolution, ddof=1, alpha=1e-6):
+    """The fewest ``n`` such that a region fitted to ``n`` draws and tested on ``n`` more has a
+    :func:`coverage_band` of half-width at most ``resolution``.
+
+    A share further than ``resolution`` from the predictive coverage then lies outside the band
+    of a right region. The variance falls as ``1/n``, so ``n`` is found by bisection.
+    """
+    resolution = float(resolution)
+    if not 0.0 < resolution < 1.0:
+        raise ValueError(f"resolution must lie in (0, 1), got {resolution!r}")
+
+    def half_width(n):
+        lo, hi = coverage_band(level, dof, n, n, ddof, alpha)
+        return (hi - lo) / 2
+
+    lo, hi = int(dof) + 1, 2 * (int(dof) + 1)
+    while half_width(hi) > resolution:
+        lo, hi = hi, 2 * hi
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if half_width(mid) <= resolution else (mid, hi)
+    return hi
 
 
 # -- the paper's data ----------------------------------------------------------------------------

@@ -425,15 +425,100 @@ def test_region_coverage_is_the_level_for_small_gaussian_spreads():
     rng = np.random.default_rng(7)
     center = se3.from_rt(so3.exp([0.1, -0.2, 0.3]), [2.0, -1.0, 3.0])
     S = np.diag([0.5, 0.8, 0.3, 0.004, 0.006, 0.003]) ** 2
-    fit, test = (dualquat.from_matrix(uncertainty.sample(center, S, n, rng)) for n in (4000, 6000))
+    n_fit, n_test = 4000, 6000
+    fit, test = (dualquat.from_matrix(uncertainty.sample(center, S, n, rng))
+                 for n in (n_fit, n_test))
     cov = C.region_coverage(fit, test)
     assert tuple(cov) == C.REGIONS
-    # 5 binomial standard deviations of the 6000 test draws, plus twice the spread (about
-    # 0.003) of the true coverage of a region fitted to 4000 draws.
-    five_sigma = 5.0 * np.sqrt(0.95 * 0.05 / 6000) + 0.006
-    for name in ("kinematic_r", "kinematic_r0", "dual_rodrigues_6d", "rtcl", "se3"):
-        assert abs(cov[name] - 0.95) < five_sigma, (name, cov[name])
-    assert abs(cov["kinematic"] - 0.95 ** 2) < five_sigma
+    # The band a right region fitted to n_fit draws keeps its share of n_test in (binomial
+    # test draws plus the fit's own spread), alpha 1e-6 over the six comparisons.
+    alpha = 1e-6 / 6
+    for name, dof, ddof in (("kinematic_r", 3, 0), ("kinematic_r0", 3, 0),
+                            ("dual_rodrigues_6d", 6, 0), ("rtcl", 6, 0), ("se3", 6, 1)):
+        lo, hi = C.coverage_band(0.95, dof, n_fit, n_test, ddof, alpha)
+        assert lo <= cov[name] <= hi, (name, cov[name], lo, hi)
+    # both ellipsoids, independent: p^2, its fit spread at most twice p times one ellipsoid's
+    p = C.predictive_coverage(0.95, 3, n_fit, ddof=0)
+    sd = np.hypot(np.sqrt(p**2 * (1 - p**2) / n_test),
+                  2 * p * C.fitted_coverage_sd(0.95, 3, n_fit, ddof=0))
+    assert abs(cov["kinematic"] - p**2) <= stats.norm.isf(alpha / 2) * sd
+
+
+def _one_direction_scaled(level, dof, c):
+    """Exact coverage of the level region whose standard deviation along one axis is c times the truth."""
+    from scipy import integrate
+    a2 = stats.chi2.ppf(level, dof)
+    inner = lambda t: stats.chi2.cdf(a2 - t / c ** 2, dof - 1) * stats.chi2.pdf(t, 1)
+    return integrate.quad(inner, 0, a2 * c ** 2, limit=200)[0]
+
+
+def test_coverage_band_holds_a_right_fitted_region_and_rejects_wrong_ones():
+    # As in the confidence chapter's study: a tangent Gaussian on SE(3) fitted to 2000 draws,
+    # its 95 % region tested on 20 000 new ones, far from the identity so the sides differ.
+    rng = np.random.default_rng(11)
+    center = se3.from_rt(so3.exp([0.0, 0.0, np.pi / 2]), [3.0, -1.0, 2.0])
+    S = np.diag([0.5, 0.1, 0.1, 0.05, 0.02, 0.02]) ** 2
+    n_fit, n_test = 2000, 20000
+    fit = uncertainty.sample(center, S, n_fit, rng)
+    test = uncertainty.sample(center, S, n_test, rng)
+    M = uncertainty.mean(fit)
+    S_fit = uncertainty.covariance(fit, M, ddof=1)
+    a2 = stats.chi2.ppf(0.95, 6)
+    lo, hi = C.coverage_band(0.95, 6, n_fit, n_test, ddof=1, alpha=1e-6 / 3)
+
+    def share(cov, side="right"):
+        return float(np.mean(uncertainty.mahalanobis(test, M, cov, side) ** 2 <= a2))
+
+    assert lo <= share(S_fit) <= hi
+    # A standard deviation 30 % too small along the fitted covariance's thinnest axis: the
+    # exact coverage of that region is 10 spreads below the band, so it fails for any seed
+    # but with probability ~1e-23.
+    w, V = np.linalg.eigh(S_fit)
+    thin = (V * np.r_[0.7 ** 2, np.ones(5)] * w) @ V.T
+    sd = C.coverage_spread(0.95, 6, n_fit, n_test)
+    assert (lo - _one_direction_scaled(0.95, 6, 0.7)) / sd > 10
+    assert share(thin) < lo
+    # The right covariance read on the other side: Ad(M) turns the wide x translation into y.
+    assert share(S_fit, side="left") < lo
+    # What a coverage test cannot see: a direction twice too WIDE adds little to a region that
+    # already holds 95 % (exact coverage 0.969, about one spread above the band).
+    assert _one_direction_scaled(0.95, 6, 2.0) < hi + 2 * sd
+
+
+def test_coverage_spread_is_what_a_monte_carlo_of_fits_shows():
+    # 400 replicates of a fit to 200 draws in 3-d and a test on 2000: the mean squared
+    # deviation of the shares from the predictive coverage is the derived variance (Student t
+    # on the mean, alpha 1e-6), and the binomial variance alone (no fit term) is rejected.
+    from lielib.symbolic import check
+    rng = np.random.default_rng(5)
+    R, n, N, d = 400, 200, 2000, 3
+    z = rng.standard_normal((R, n + N, d))
+    fit, new = z[:, :n], z[:, n:]
+    mu = fit.mean(axis=1, keepdims=True)
+    L = np.linalg.cholesky(np.einsum("rni,rnj->rij", fit - mu, fit - mu) / (n - 1))
+    w = np.linalg.solve(L, np.swapaxes(new - mu, 1, 2))
+    shares = np.mean(np.sum(w * w, axis=1) <= stats.chi2.ppf(0.95, d), axis=1)
+    p = C.predictive_coverage(0.95, d, n)
+    f = check.formula("test.coverage_spread", "spread of a fitted region's share", "yu2023kinematic",
+                      "eq. (16)")
+    check.replicates(f, (shares - p)[:, None] ** 2, [C.coverage_spread(0.95, d, n, N) ** 2])
+    with pytest.raises(check.CheckFailed):
+        check.replicates(f, (shares - p)[:, None] ** 2, [p * (1 - p) / N])
+    # a fit term with the Wishart variance halved (1 / m instead of 2 / m) is rejected too
+    half = p * (1 - p) / N + C.fitted_coverage_sd(0.95, d, n) ** 2 / 2
+    with pytest.raises(check.CheckFailed):
+        check.replicates(f, (shares - p)[:, None] ** 2, [half])
+
+
+def test_coverage_spread_bad_input():
+    with pytest.raises(ValueError, match="level"):
+        C.coverage_spread(1.5, 3, 100, 100)
+    with pytest.raises(ValueError, match="n_fit"):
+        C.coverage_band(0.95, 6, 6, 100)
+    with pytest.raises(ValueError, match="ddof"):
+        C.predictive_coverage(0.95, 3, 100, ddof=2)
+    with pytest.raises(ValueError, match="n_test"):
+        C.coverage_spread(0.95, 3, 100, 0)
 
 
 def test_region_coverage_is_batched_and_matches_the_single_regions(rng, table1_dq):
