@@ -486,18 +486,23 @@ def test_coverage_band_holds_a_right_fitted_region_and_rejects_wrong_ones():
 
 
 def test_coverage_spread_is_what_a_monte_carlo_of_fits_shows():
-    # 400 replicates of a fit to 200 draws in 3-d and a test on 2000: the mean squared
+    # 1000 replicates of a fit to 1000 draws in 3-d and a test on 10 000: the mean squared
     # deviation of the shares from the predictive coverage is the derived variance (Student t
-    # on the mean, alpha 1e-6), and the binomial variance alone (no fit term) is rejected.
+    # on the mean, alpha 1e-6), and the binomial variance alone (no fit term) is rejected, as
+    # is a fit term of half its variance (about 9 standard errors off; the right one about 1,
+    # n large enough for the first-order formula).
     from lielib.symbolic import check
     rng = np.random.default_rng(5)
-    R, n, N, d = 400, 200, 2000, 3
-    z = rng.standard_normal((R, n + N, d))
-    fit, new = z[:, :n], z[:, n:]
-    mu = fit.mean(axis=1, keepdims=True)
-    L = np.linalg.cholesky(np.einsum("rni,rnj->rij", fit - mu, fit - mu) / (n - 1))
-    w = np.linalg.solve(L, np.swapaxes(new - mu, 1, 2))
-    shares = np.mean(np.sum(w * w, axis=1) <= stats.chi2.ppf(0.95, d), axis=1)
+    R, n, N, d = 1000, 1000, 10000, 3
+    shares = []
+    for _ in range(R // 100):
+        z = rng.standard_normal((100, n + N, d))
+        fit, new = z[:, :n], z[:, n:]
+        mu = fit.mean(axis=1, keepdims=True)
+        L = np.linalg.cholesky(np.einsum("rni,rnj->rij", fit - mu, fit - mu) / (n - 1))
+        w = np.linalg.solve(L, np.swapaxes(new - mu, 1, 2))
+        shares.append(np.mean(np.sum(w * w, axis=1) <= stats.chi2.ppf(0.95, d), axis=1))
+    shares = np.concatenate(shares)
     p = C.predictive_coverage(0.95, d, n)
     f = check.formula("test.coverage_spread", "spread of a fitted region's share", "yu2023kinematic",
                       "eq. (16)")
