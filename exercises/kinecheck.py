@@ -1737,11 +1737,17 @@ def _registration_fit(A, B):
 
 
 def _three_point_rotation(A, B):
-    """The rotation taking the triad built from points 0, 1, 2 of A to that of B (a start)."""
+    """The rotation taking the triad built from three spread points of A to that of B (a
+    start): point 0, the point of B farthest from it, and the point farthest from their line
+    (B may repeat points, as the matches of an ICP step do)."""
+    i = int(np.argmax(np.sum((B - B[0]) ** 2, axis=1)))
+    u = (B[i] - B[0]) / np.linalg.norm(B[i] - B[0])
+    j = int(np.argmax(np.sum(np.cross(B - B[0], u) ** 2, axis=1)))
+
     def triad(P):
-        e1 = P[1] - P[0]
+        e1 = P[i] - P[0]
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(e1, P[2] - P[0])
+        e2 = np.cross(e1, P[j] - P[0])
         e2 /= np.linalg.norm(e2)
         return np.stack([e1, e2, np.cross(e1, e2)], axis=1)
     return triad(B) @ triad(A).T
@@ -2259,3 +2265,378 @@ question("pose_graph_step", parts=(Part("X1", (4, 4)), Part("X2", (4, 4))), case
                  _graph_first_order(*a)},
          forbidden=lambda: [_posegraph().edge_jacobians, _posegraph().normal_equations,
                             _posegraph().optimize, _posegraph().retract], tol=1e-6)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 30: the pose of a dual quaternion, and dual-quaternion linear blending
+
+
+def _dq_random_sign(rng, dq):
+    return dq if rng.random() < 0.5 else -dq
+
+
+def _dq_pose_case(rng, edge):
+    desc, (T,) = _dq_case(rng, edge)
+    return desc, (_dq_random_sign(rng, _dualquat().from_matrix(T)),)
+
+
+def _dq_pose(dq):
+    return (_dualquat().to_matrix(dq),)
+
+
+def _dq_translation_variant(dq, side):
+    """The pose with t read as vec(2 q_d q_r*) or, wrongly, vec(2 q_r* q_d)."""
+    q = _quat()
+    qr, qd = dq[:4], dq[4:]
+    t = 2 * (q.multiply(qd, q.conjugate(qr)) if side == "right"
+             else q.multiply(q.conjugate(qr), qd))
+    return frame(_matrix_of(qr), t[1:])
+
+
+def _scalar_last_pose(dq):
+    """dq read as two scalar-last quaternions (a wrong answer)."""
+    qr, qd = np.roll(dq[:4], 1), np.roll(dq[4:], 1)
+    qr = qr / np.linalg.norm(qr)
+    t = 2 * _quat().multiply(qd, _quat().conjugate(qr))
+    return frame(_matrix_of(qr), t[1:])
+
+
+question("dq_to_pose", parts=(Part("", (4, 4)),), case=_dq_pose_case, reference=_dq_pose,
+         variants=lambda dq: (lambda T: {
+             "t is the vector part of 2 q_d q_r*; 2 q_r* q_d is R^T t": (
+                 _dq_translation_variant(dq, "left"),),
+             "the factor 2 of t = 2 q_d q_r* is missing": (frame(T[:3, :3], T[:3, 3] / 2),),
+             "the rotation is R^T: the quaternion's matrix was transposed (or q_r* used)": (
+                 frame(T[:3, :3].T, T[:3, 3]),),
+             "the quaternions are read scalar-last; the book's are (w, x, y, z)": (
+                 _scalar_last_pose(dq),)})(_dq_pose(dq)[0]),
+         forbidden=lambda: [_dualquat().to_matrix, _dualquat().to_rt, _dualquat().act,
+                            _dualquat().log, _dualquat().to_screw], tol=1e-9)
+
+
+def _dlb_case(rng, edge):
+    n = int(rng.integers(2, 5))
+    if edge:
+        # One pose given twice with opposite signs: the sum vanishes unless signs are aligned.
+        dq = _dualquat().from_matrix(random_pose(rng, 2.0))
+        return "one pose twice, with opposite signs", (np.stack([dq, -dq]),
+                                                       np.array([0.5, 0.5]))
+    centre = random_pose(rng, 2.0)
+    dqs = np.stack([_dualquat().from_matrix(centre @ se3.exp(rng.normal(size=6) * 0.6))
+                    for _ in range(n)])
+    signs = np.where(rng.random(n) < 0.5, -1.0, 1.0)
+    signs[1] = -signs[0]  # at least one quaternion on the other side of the sphere
+    w = rng.uniform(0.2, 1.0, n)
+    return f"{n} poses, mixed signs", (dqs * signs[:, None], w / w.sum())
+
+
+def _dlb(dqs, w):
+    return (_dualquat().to_matrix(_dualquat().dlb(dqs, w)),)
+
+
+def _blend_pose(total, dual_scale):
+    """The pose of a weighted sum (qr, qd): R of qr / |qr|, t = vec(2 qd qr*) / dual_scale."""
+    qr, qd = total[:4], total[4:]
+    t = 2 * _quat().multiply(qd, _quat().conjugate(qr))[1:] / dual_scale
+    return frame(_matrix_of(qr / np.linalg.norm(qr)), t)
+
+
+def _dlb_variants(dqs, w):
+    total = np.sum(w[:, None] * dqs, axis=0)
+    signs = np.where(dqs[:, :4] @ dqs[0, :4] < 0, -1.0, 1.0)
+    aligned = np.sum((w * signs)[:, None] * dqs, axis=0)
+    (T,) = _dlb(dqs, w)
+    poses = [_dualquat().to_matrix(d) for d in dqs]
+    out = {
+        "the dual quaternion was divided by its Euclidean norm over all 8 entries; a unit "
+        "dual quaternion needs the dual-number norm, |q_r| + eps (q_r . q_d) / |q_r|": (
+            _blend_pose(aligned, aligned[:4] @ aligned[:4] + aligned[4:] @ aligned[4:]),),
+        "this blends the rotations and averages the translations apart; DLB blends the whole "
+        "dual quaternions, which couples them": (frame(T[:3, :3], sum(
+            wi * P[:3, 3] for wi, P in zip(w, poses))),)}
+    if np.linalg.norm(total[:4]) > 1e-9:
+        out["q and -q are the same pose: give every dual quaternion the sign of the first "
+            "(q_1 . q_i >= 0 for the real parts) before the sum"] = (
+                _blend_pose(total, total[:4] @ total[:4]),)
+    return out
+
+
+question("dlb", parts=(Part("", (4, 4)),), case=_dlb_case, reference=_dlb,
+         variants=_dlb_variants,
+         forbidden=lambda: [_dualquat().dlb, _dualquat().normalize, _dualquat().to_matrix,
+                            _dualquat().to_rt, _dualquat().sclerp, _dualquat().power,
+                            _dualquat().norm], tol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 31: Heun and Crouch-Grossman on SO(3), a rate that depends on the orientation
+
+
+def _state_rate(W, c):
+    """omega(t, R) = W[0] + t W[1] + R^T c: a body rate that turns with the body."""
+    return lambda t, R: W[0] + t * W[1] + R.T @ c
+
+
+def _rate_case(rng, edge):
+    W = rng.normal(size=(2, 3))
+    h = 0.5 if edge else rng.uniform(0.05, 0.3)
+    return ("a long step, h = 0.5" if edge else "random rates"), (
+        W, rng.normal(size=3), rng.uniform(0, 1), so3.random(rng), h)
+
+
+def _heun(W, c, t, R, h, stage="predicted", side="right"):
+    f = _state_rate(W, c)
+    v1 = f(t, R)
+    X = {"predicted": R @ so3.exp(h * v1), "start": R,
+         "left": so3.exp(h * v1) @ R}[stage]
+    v2 = f(t + h, X)
+    step = so3.exp(h / 2 * (v1 + v2))
+    return (R @ step if side == "right" else step @ R,)
+
+
+question("heun_step", parts=(Part("", (3, 3)),), case=_rate_case,
+         reference=lambda W, c, t, R, h: (_integ().heun_step(_state_rate(W, c), so3, t, R, h),),
+         variants=lambda W, c, t, R, h: {
+             "the second rate must be taken at the predicted point R Exp(h v1); here it is "
+             "taken at R": _heun(W, c, t, R, h, stage="start"),
+             "the predictor is applied on the left, Exp(h v1) R; the rates are body rates, "
+             "R Exp(.)": _heun(W, c, t, R, h, stage="left"),
+             "the update is applied on the left, Exp(h/2 (v1 + v2)) R; it is R Exp(.)":
+                 _heun(W, c, t, R, h, side="left"),
+             "this is one Lie-Euler step R Exp(h v1), not Heun": (
+                 R @ so3.exp(h * _state_rate(W, c)(t, R)),)},
+         forbidden=lambda: [_integ().heun_step, _integ().solve, _integ().euler_step,
+                            _integ().rkmk4_step, _integ().cg3_step], tol=1e-10)
+
+
+CG3_A21, CG3_A31, CG3_A32 = 3 / 4, 119 / 216, 17 / 108
+CG3_B, CG3_C = (13 / 51, -2 / 3, 24 / 17), (0.0, 3 / 4, 17 / 24)
+
+
+def _cg3(W, c, t, R, h, order="stages", stage3="product", times=True):
+    """One Crouch-Grossman 3 step written out, and its typical mistakes."""
+    f = _state_rate(W, c)
+    cs = CG3_C if times else (0.0, 0.0, 0.0)
+    F1 = f(t, R)
+    F2 = f(t + cs[1] * h, R @ so3.exp(h * CG3_A21 * F1))
+    X3 = (R @ so3.exp(h * CG3_A31 * F1) @ so3.exp(h * CG3_A32 * F2) if stage3 == "product"
+          else R @ so3.exp(h * (CG3_A31 * F1 + CG3_A32 * F2)))
+    F3 = f(t + cs[2] * h, X3)
+    E = [so3.exp(h * b * F) for b, F in zip(CG3_B, (F1, F2, F3))]
+    if order == "reversed":
+        E = E[::-1]
+    return (R @ E[0] @ E[1] @ E[2],)
+
+
+question("cg3_step", parts=(Part("", (3, 3)),), case=_rate_case,
+         reference=lambda W, c, t, R, h: (_integ().cg3_step(_state_rate(W, c), so3, t, R, h),),
+         variants=lambda W, c, t, R, h: {
+             "the exponentials are multiplied in the reverse order: for body rates the first "
+             "stage's factor is the one next to R": _cg3(W, c, t, R, h, order="reversed"),
+             "the third stage point is R Exp(h a31 F1) Exp(h a32 F2), a product of two "
+             "exponentials, not R Exp(h (a31 F1 + a32 F2))": _cg3(W, c, t, R, h,
+                                                                  stage3="sum"),
+             "the stages are evaluated at time t; they belong at t + c_i h": _cg3(
+                 W, c, t, R, h, times=False),
+             "this is RKMK4, not Crouch-Grossman": (
+                 _integ().rkmk4_step(_state_rate(W, c), so3, t, R, h),)},
+         forbidden=lambda: [_integ().cg3_step, _integ().solve, _integ().rkmk4_step,
+                            _integ().heun_step], tol=1e-10)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 32: a position fix on SE(3), and the consistency band of the average NEES
+
+
+def _fix_case(rng, edge):
+    T_true = random_pose(rng, 2.0)
+    P = random_covariance(rng, 6, 0.1)
+    T = T_true @ se3.exp(rng.multivariate_normal(np.zeros(6), P))
+    sigma = rng.uniform(0.05, 0.5)
+    y = T_true[:3, 3] + rng.normal(size=3) * sigma
+    if edge:
+        y = T[:3, 3].copy()  # no innovation: the mean stays, the covariance shrinks
+    return ("zero innovation" if edge else "random pose and fix"), (T, P, y, np.array(sigma))
+
+
+def _fix_pieces(T, P, y, sigma, H=None):
+    if H is None:
+        H = jacobian(lambda d: (T @ se3.exp(d))[:3, 3], np.zeros(6))
+    S = H @ P @ H.T + sigma ** 2 * np.eye(3)
+    K = P @ H.T @ np.linalg.inv(S)
+    return K @ (y - T[:3, 3]), (np.eye(6) - K @ H) @ P
+
+
+def _se3_reset_jacobian(delta):
+    """d/d e Log(Exp(delta)^-1 Exp(delta + e)) at 0 on SE(3), (rho, phi)."""
+    return jacobian(lambda e: se3.log(se3.inverse(se3.exp(delta)) @ se3.exp(delta + e)),
+                    np.zeros(6))
+
+
+def _position_update(T, P, y, sigma, H=None, reset="J"):
+    delta, P_post = _fix_pieces(T, P, y, sigma, H)
+    G = _se3_reset_jacobian(delta)
+    G = {"J": G, "JT": G.T, "none": np.eye(6)}[reset]
+    return T @ se3.exp(delta), G @ P_post @ G.T
+
+
+def _position_variants(T, P, y, sigma):
+    R, p = T[:3, :3], T[:3, 3]
+    Z = np.zeros((3, 3))
+    return {
+        "the reset is missing: after moving the mean to T Exp(delta) the covariance must be "
+        "carried to it, P <- J_r(delta) P J_r(delta)^T": _position_update(
+            T, P, y, sigma, reset="none"),
+        "H = [0, R] belongs to the order (phi, rho); the book's perturbation is (rho, phi), "
+        "H = [R, 0]": _position_update(T, P, y, sigma, H=np.hstack([Z, R])),
+        "H = [I, 0] leaves out R: the right perturbation moves the position by R rho":
+            _position_update(T, P, y, sigma, H=np.hstack([np.eye(3), Z])),
+        "H = [I, -skew(p)] is the Jacobian of a left perturbation Exp(xi) T; here the error "
+        "is on the right": _position_update(T, P, y, sigma, H=np.hstack(
+            [np.eye(3), -so3.hat(p)])),
+        "the reset uses J_r(delta)^T where J_r(delta) belongs": _position_update(
+            T, P, y, sigma, reset="JT")}
+
+
+question("position_update", parts=(Part("T", (4, 4)), Part("P", (6, 6))), case=_fix_case,
+         reference=_position_update, variants=_position_variants,
+         forbidden=lambda: _library("estimation", "update", "reset", "reset_jacobian", "gain",
+                                    "joseph", "innovation_covariance", "position_measurement",
+                                    "predict"), tol=1e-6)
+
+
+def _band_case(rng, edge):
+    if edge:
+        return "a single run", (int(rng.integers(1, 7)), 1, 0.999)
+    return "several runs", (int(rng.integers(1, 7)), int(rng.integers(5, 60)),
+                            float(rng.choice([0.9, 0.95, 0.99])))
+
+
+def _chi2_quantile(p, k):
+    """The p-quantile of chi-square(k), as 2 P^-1(k/2, p) of the regularised incomplete gamma
+    function (another route than scipy.stats.chi2.ppf)."""
+    from scipy.special import gammaincinv
+    return 2 * gammaincinv(k / 2, p)
+
+
+def _nees_band(dof, runs, level):
+    k = dof * runs
+    return (np.array(_chi2_quantile((1 - level) / 2, k) / runs),
+            np.array(_chi2_quantile((1 + level) / 2, k) / runs))
+
+
+question("nees_band", parts=(Part("lo", ()), Part("hi", ())), case=_band_case,
+         reference=_nees_band,
+         variants=lambda dof, runs, level: {
+             "this is the band of a single run, chi2(dof): the average of the runs' NEES has "
+             "runs chi2(runs dof) / runs, a narrower band": (
+                 np.array(_chi2_quantile((1 - level) / 2, dof)),
+                 np.array(_chi2_quantile((1 + level) / 2, dof))),
+             "this is the band of the sum of the runs' NEES; the average divides it by runs": (
+                 np.array(_chi2_quantile((1 - level) / 2, dof * runs)),
+                 np.array(_chi2_quantile((1 + level) / 2, dof * runs))),
+             "the band is two-sided: its ends are the (1 - level)/2 and (1 + level)/2 "
+             "quantiles, not 1 - level and level": (
+                 np.array(_chi2_quantile(1 - level, dof * runs) / runs),
+                 np.array(_chi2_quantile(level, dof * runs) / runs)),
+             "this is the normal approximation dof +- z sqrt(2 dof / runs); the band is "
+             "exactly chi-square": tuple(np.array(dof + s * stats.norm.ppf((1 + level) / 2)
+                                                  * math.sqrt(2 * dof / runs))
+                                         for s in (-1, 1))},
+         forbidden=lambda: _library("estimation", "average_band"), tol=1e-7)
+
+
+# ---------------------------------------------------------------------------------------------
+# Exercise 33: the covariance of a registration, and one ICP step
+
+
+def _reg_cov_case(rng, edge):
+    n = int(rng.integers(4, 8))
+    A = rng.normal(size=(n, 3)) * rng.uniform(20, 60, 3) + rng.normal(size=3) * 100.0
+    if edge:
+        A[:, 2] = A[0, 2]  # coplanar fiducials, away from the origin
+    return (f"{n} coplanar fiducials" if edge else f"{n} fiducials"), (
+        A, np.array(rng.uniform(0.2, 1.0)))
+
+
+def _registration_jacobian(A):
+    """d xi / d (noise on the measured fiducials) with T Exp(xi) the registration of B = A + e
+    onto A (the true pose the identity: the covariance does not depend on it), by central
+    differences of the closed-form SVD registration."""
+    def xi(e):
+        R, t = _naive_svd_proper(A, A + e.reshape(A.shape))
+        return se3.log(frame(R, t))
+    return jacobian(xi, np.zeros(A.size), h=1e-5)
+
+
+def _registration_cov(A, fle_rms, s2=None):
+    J = _registration_jacobian(A)
+    return (fle_rms ** 2 / 3 * J @ J.T if s2 is None else s2 * J @ J.T,)
+
+
+def _reg_cov_variants(A, fle_rms):
+    (S,) = _registration_cov(A, fle_rms)
+    s2, n = fle_rms ** 2 / 3, len(A)
+    x = A - A.mean(0)
+    L = np.sum(x * x) * np.eye(3) - x.T @ x
+    out = {
+        "this covariance is for the order (phi, rho); the book's twists are (rho, phi)": (
+            _swap_halves(S),),
+        "s^2 is the variance of one coordinate, FLE^2 / 3; here FLE^2 is used": (3 * S,),
+        "this is the covariance about the fiducials' centroid: rho = delta + a x phi, so the "
+        "rho blocks carry the centroid's lever arm": (np.block(
+            [[s2 / n * np.eye(3), np.zeros((3, 3))],
+             [np.zeros((3, 3)), s2 * np.linalg.inv(L)]]),)}
+    if np.linalg.matrix_rank(x.T @ x) == 3:  # coplanar fiducials: sum x x^T is singular
+        K, Sp = so3.hat(A.mean(0)), s2 * np.linalg.inv(x.T @ x)
+        out["Cov(phi) is s^2 L^-1 with the inertia L = sum (|x|^2 I - x x^T); here "
+            "(sum x x^T)^-1 was used"] = (np.block([[s2 / n * np.eye(3) + K @ Sp @ K.T, K @ Sp],
+                                                    [Sp @ K.T, Sp]]),)
+    return out
+
+
+question("registration_covariance", parts=(Part("", (6, 6), blocks=ADJ_BLOCKS),),
+         case=_reg_cov_case, reference=_registration_cov, variants=_reg_cov_variants,
+         forbidden=lambda: _library("registration", "registration_covariance", "tre_expected",
+                                    "register", "cross_covariance"), tol=1e-5)
+
+
+def _icp_case(rng, edge):
+    target = rng.normal(size=(40, 3)) * np.array([30.0, 20.0, 10.0])
+    idx = rng.choice(40, 15, replace=False)
+    truth = frame(so3.exp(rng.normal(size=3) * 0.1), random_unit(rng) * 40.0)
+    # source = truth^-1 applied to target points, with noise: truth maps source onto target
+    noise = 0.0 if edge else 0.3
+    source = se3.act(se3.inverse(truth), target[idx]) + rng.normal(size=(15, 3)) * noise
+    start = truth.copy()
+    if not edge:
+        start = truth @ se3.exp(np.concatenate([rng.normal(size=3), rng.normal(size=3) * 0.05]))
+    return ("started at the exact pose" if edge else "started near the truth"), (
+        source, target, start[:3, :3].copy(), start[:3, 3].copy())
+
+
+def _nearest(P, Q):
+    """For each point of P the nearest point of Q (brute force)."""
+    d = np.sum((P[:, None, :] - Q[None, :, :]) ** 2, axis=-1)
+    return Q[np.argmin(d, axis=1)]
+
+
+def _icp_step(source, target, R, t, moved=True):
+    matched = _nearest(source @ R.T + t if moved else source, target)
+    return _registration_fit(source, matched)
+
+
+def _icp_variants(source, target, R, t):
+    moved = source @ R.T + t
+    dR, dt = _registration_fit(moved, _nearest(moved, target))
+    return {
+        "the correspondences must be found for the source moved by the current (R, t); here "
+        "the unmoved source was matched": _icp_step(source, target, R, t, moved=False),
+        "this is the increment that registers the moved source; the new pose composes it "
+        "with (R, t): (dR R, dR t + dt)": (dR, dt)}
+
+
+question("icp_step", parts=(Part("R", (3, 3)), Part("t", (3,))), case=_icp_case,
+         reference=_icp_step, variants=_icp_variants,
+         forbidden=lambda: _library("registration", "icp", "register", "cross_covariance"),
+         tol=1e-7)
