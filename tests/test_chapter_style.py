@@ -6,9 +6,12 @@ import pytest
 
 BOOK = Path(__file__).resolve().parents[1] / "book"
 WIDTH = 88  # what the theme's column shows without scrolling sideways
-# book/exercises/*.md are written by tools.exercises from the masters in exercises/.
-CHAPTERS = sorted(p for p in BOOK.rglob("*.md") if "exercises" not in p.parts
-                  and not any(part.startswith("_") for part in p.parts))
+# The exercises' pages (book/exercises/exNN_*.md) are written by tools.exercises from the
+# masters in exercises/; they are pages of the book like the others, and a wide line in one is
+# fixed in its master (tests/test_exercises.py keeps the pages up to date with the masters).
+CHAPTERS = sorted(p for p in BOOK.rglob("*.md")
+                  if not any(part.startswith("_") for part in p.parts))
+EXERCISE_PAGES = sorted((BOOK / "exercises").glob("ex[0-9][0-9]_*.md"))
 
 
 def code_lines(text):
@@ -25,6 +28,10 @@ def code_lines(text):
 
 def wide_lines(text, width=WIDTH):
     return [(n, len(line)) for n, line in code_lines(text) if len(line) > width]
+
+
+def test_the_exercise_pages_are_checked_too():
+    assert len(EXERCISE_PAGES) >= 30 and set(EXERCISE_PAGES) <= set(CHAPTERS)
 
 
 def test_the_width_check_sees_a_wide_line_and_only_inside_code():

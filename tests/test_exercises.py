@@ -159,7 +159,9 @@ def test_blank_student_copy_scores_zero_and_says_why(release, tmp_path, name):
 
 
 def _wrong_answers(kc):
-    from lielib import se3, so3, uncertainty
+    from scipy import stats
+
+    from lielib import quaternion, registration, se3, so3, uncertainty
     hat = so3.hat
 
     def chain_with_R(L, r, theta, a, e):
@@ -189,6 +191,32 @@ def _wrong_answers(kc):
     def frame_error_no_lever(F1, F2, a1, e1, a2, e2):
         R2 = F2[:3, :3]
         return R2.T @ a1 + a2, e2 + R2.T @ e1
+
+    def dq_pose(dq, two=2.0):
+        t = two * quaternion.multiply(dq[4:], quaternion.conjugate(dq[:4]))[1:]
+        return se3.from_rt(quaternion.to_matrix(dq[:4]), t)
+
+    def dlb_unaligned(dqs, w):
+        total = w @ dqs
+        return dq_pose(total / np.linalg.norm(total[:4]))
+
+    def cg3_reversed(W, c, t, R, h):
+        def w(s, X):
+            return W[0] + s * W[1] + X.T @ c
+        F1 = w(t, R)
+        F2 = w(t + 3 / 4 * h, R @ so3.exp(3 / 4 * h * F1))
+        F3 = w(t + 17 / 24 * h, R @ so3.exp(119 / 216 * h * F1) @ so3.exp(17 / 108 * h * F2))
+        return (R @ so3.exp(24 / 17 * h * F3) @ so3.exp(-2 / 3 * h * F2)
+                @ so3.exp(13 / 51 * h * F1))
+
+    def fix_without_reset(T, P, y, sigma):
+        H = np.hstack([T[:3, :3], np.zeros((3, 3))])
+        K = P @ H.T @ np.linalg.inv(H @ P @ H.T + sigma ** 2 * np.eye(3))
+        return T @ se3.exp(K @ (y - T[:3, 3])), (np.eye(6) - K @ H) @ P
+
+    def icp_with_register(source, target, R, t):
+        matched = target[np.argmin(((source[:, None] - target[None]) ** 2).sum(-1), axis=1)]
+        return registration.register(source, matched)[:3, :3], np.zeros(3)
 
     return [
         ("skew", lambda a: np.cross(a, np.eye(3)), "transpose of skew(a)"),
@@ -250,6 +278,18 @@ def _wrong_answers(kc):
                                             [hat(T[:3, 3]) @ T[:3, :3], T[:3, :3]]]),
          "for the order (phi, rho)"),
         ("se3_exp", lambda xi: se3.from_rt(so3.exp(xi[3:]), xi[:3]), "the V matrix"),
+        # Exercises 30-33.
+        ("dq_to_pose", lambda dq: dq_pose(dq, two=1.0), "the factor 2 of t"),
+        ("dlb", dlb_unaligned, "q and -q are the same pose"),
+        ("heun_step", lambda W, c, t, R, h: R @ so3.exp(h * (W[0] + t * W[1] + R.T @ c)),
+         "one Lie-Euler step"),
+        ("cg3_step", cg3_reversed, "multiplied in the reverse order"),
+        ("position_update", fix_without_reset, "the reset is missing"),
+        ("nees_band", lambda dof, runs, level: tuple(stats.chi2.ppf(
+            [(1 - level) / 2, (1 + level) / 2], dof)), "band of a single run"),
+        ("registration_covariance", lambda A, f: registration.registration_covariance(A, f),
+         "calls lielib.registration.registration_covariance"),
+        ("icp_step", icp_with_register, "calls lielib.registration.register"),
     ]
 
 
