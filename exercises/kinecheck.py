@@ -2281,7 +2281,13 @@ def _dq_pose_case(rng, edge):
 
 
 def _dq_pose(dq):
-    return (_dualquat().to_matrix(dq),)
+    """The pose of dq by the definition q_d = 1/2 t q_r solved for t, not the closed form:
+    R from the real part, t by least squares on the linear map t -> 1/2 t q_r (its range is
+    orthogonal to q_r, so a dual part with a component along q_r keeps only the rest)."""
+    qr, qd = dq[:4], dq[4:]
+    M = np.stack([0.5 * _quat().multiply(np.concatenate([[0.0], e]), qr) for e in np.eye(3)],
+                 axis=1)
+    return (frame(_matrix_of(qr), np.linalg.lstsq(M, qd, rcond=None)[0]),)
 
 
 def _dq_translation_variant(dq, side):
@@ -2331,7 +2337,12 @@ def _dlb_case(rng, edge):
 
 
 def _dlb(dqs, w):
-    return (_dualquat().to_matrix(_dualquat().dlb(dqs, w)),)
+    """The pose of the weighted sum of the dual quaternions, each with the sign of the first:
+    scaled by 1/|q_r|, whose pose :func:`_dq_pose` reads (normalising only removes the part of
+    q_d along q_r, which its least squares ignores)."""
+    signs = np.where(dqs[:, :4] @ dqs[0, :4] < 0, -1.0, 1.0)
+    total = (w * signs) @ dqs
+    return _dq_pose(total / np.linalg.norm(total[:4]))
 
 
 def _blend_pose(total, dual_scale):
