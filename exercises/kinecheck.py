@@ -2395,6 +2395,17 @@ def _rate_case(rng, edge):
         W, rng.normal(size=3), rng.uniform(0, 1), so3.random(rng), h)
 
 
+def _lielib_step(method):
+    """The reference of a one-step question: lielib.integrate's own step for omega(t, R)."""
+    return lambda W, c, t, R, h: (
+        getattr(_integ(), method)(_state_rate(W, c), so3, t, R, h),)
+
+
+def STEP_FORBIDDEN():
+    return [_integ().heun_step, _integ().cg3_step, _integ().rkmk4_step, _integ().euler_step,
+            _integ().solve]
+
+
 def _heun(W, c, t, R, h, stage="predicted", side="right"):
     f = _state_rate(W, c)
     v1 = f(t, R)
@@ -2406,7 +2417,7 @@ def _heun(W, c, t, R, h, stage="predicted", side="right"):
 
 
 question("heun_step", parts=(Part("", (3, 3)),), case=_rate_case,
-         reference=lambda W, c, t, R, h: (_integ().heun_step(_state_rate(W, c), so3, t, R, h),),
+         reference=_lielib_step("heun_step"),
          variants=lambda W, c, t, R, h: {
              "the second rate must be taken at the predicted point R Exp(h v1); here it is "
              "taken at R": _heun(W, c, t, R, h, stage="start"),
@@ -2416,8 +2427,7 @@ question("heun_step", parts=(Part("", (3, 3)),), case=_rate_case,
                  _heun(W, c, t, R, h, side="left"),
              "this is one Lie-Euler step R Exp(h v1), not Heun": (
                  R @ so3.exp(h * _state_rate(W, c)(t, R)),)},
-         forbidden=lambda: [_integ().heun_step, _integ().solve, _integ().euler_step,
-                            _integ().rkmk4_step, _integ().cg3_step], tol=1e-10)
+         forbidden=STEP_FORBIDDEN, tol=1e-10)
 
 
 CG3_A21, CG3_A31, CG3_A32 = 3 / 4, 119 / 216, 17 / 108
@@ -2440,7 +2450,7 @@ def _cg3(W, c, t, R, h, order="stages", stage3="product", times=True):
 
 
 question("cg3_step", parts=(Part("", (3, 3)),), case=_rate_case,
-         reference=lambda W, c, t, R, h: (_integ().cg3_step(_state_rate(W, c), so3, t, R, h),),
+         reference=_lielib_step("cg3_step"),
          variants=lambda W, c, t, R, h: {
              "the exponentials are multiplied in the reverse order: for body rates the first "
              "stage's factor is the one next to R": _cg3(W, c, t, R, h, order="reversed"),
@@ -2449,10 +2459,8 @@ question("cg3_step", parts=(Part("", (3, 3)),), case=_rate_case,
                                                                   stage3="sum"),
              "the stages are evaluated at time t; they belong at t + c_i h": _cg3(
                  W, c, t, R, h, times=False),
-             "this is RKMK4, not Crouch-Grossman": (
-                 _integ().rkmk4_step(_state_rate(W, c), so3, t, R, h),)},
-         forbidden=lambda: [_integ().cg3_step, _integ().solve, _integ().rkmk4_step,
-                            _integ().heun_step], tol=1e-10)
+             "this is RKMK4, not Crouch-Grossman": _lielib_step("rkmk4_step")(W, c, t, R, h)},
+         forbidden=STEP_FORBIDDEN, tol=1e-10)
 
 
 # ---------------------------------------------------------------------------------------------
