@@ -215,7 +215,7 @@ PLUMBING = {"identity", "agree", "jacobian", "covariance", "series", "replicates
             "refute_identity", "refute_value"}
 # Chapters that still show plumbing in view (strict, as NOT_YET): the earlier split of the
 # pilot and Part III moved derivations into view but left some checks there.
-PLUMBING_IN_VIEW = {"part1/rotations-about-an-axis.md", "part3/gaussian-lie-groups.md"}
+PLUMBING_IN_VIEW = {"part1/rotations-about-an-axis.md"}
 
 
 def plumbing_in_view(text):
