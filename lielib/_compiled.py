@@ -7,8 +7,8 @@ A formula is written once, for one element, in plain Python on scalars and small
   on scalars (the coefficients ``so3.sin_over_t(t)`` ...) and from other formulas, which
   inline it;
 * :func:`batched` turns a per-element function ``f(*inputs, out)`` into a function of batches:
-  a numpy generalized ufunc over the leading dimensions (they broadcast), compiled on its first
-  call, returning a new array ``batch + out_shape``. Arguments must already be float64 arrays
+  a compiled loop over the leading dimensions (they broadcast, as a generalized ufunc's do),
+  compiled on its first call, returning a new array ``batch + out_shape``. Arguments must already be float64 arrays
   of the right trailing shapes: validation happens in Python before (see :mod:`lielib._check`).
 
 Cache. numba stores compiled code on disk (``cache=True``) and keys it on the mtime and size of
@@ -26,6 +26,7 @@ import os
 import re
 import shutil
 import tempfile
+import types
 from pathlib import Path
 
 import numba
@@ -99,6 +100,35 @@ def _layout(text):
     return cores(ins), out
 
 
+# The loop over a flat batch, one per number of inputs. Each batched formula gets its own copy
+# (:func:`_loop`), in which ``KERNEL`` is that formula: numba then compiles the formula inline
+# in the loop, with no per-element call of a generalized ufunc's wrapper (which costs as much
+# as a Rodrigues formula itself).
+def _loop1(a, out):
+    for i in range(out.shape[0]):
+        KERNEL(a[i], out[i])  # noqa: F821 (a global of each copy)
+
+
+def _loop2(a, b, out):
+    for i in range(out.shape[0]):
+        KERNEL(a[i], b[i], out[i])  # noqa: F821
+
+
+def _loop3(a, b, c, out):
+    for i in range(out.shape[0]):
+        KERNEL(a[i], b[i], c[i], out[i])  # noqa: F821
+
+
+def _loop(kernel, nin, name):
+    # numba's cache names its files after the qualname; a qualname of its own per formula keeps
+    # the copies apart (their code objects are one and the same).
+    code = (_loop1, _loop2, _loop3)[nin - 1].__code__
+    loop = types.FunctionType(code, {"KERNEL": kernel, "range": range}, name)
+    loop.__qualname__, loop.__module__ = f"loop.{name}", __name__
+    with _CacheHere():
+        return numba.njit(**OPTIONS)(loop)
+
+
 def batched(layout):
     """Decorator: the per-element ``f(*inputs, out)`` as a function of batches (see module doc).
 
@@ -109,26 +139,18 @@ def batched(layout):
 
 
 class Batched:
-    """A per-element function and its gufunc, compiled on the first call (see :func:`batched`)."""
+    """A per-element function and the loop over a batch that calls it (see :func:`batched`).
+
+    The leading dimensions of the inputs broadcast (``np.broadcast_to``, a view) and are
+    flattened to one (``reshape``, a view unless a broadcast input must be copied); numba
+    compiles the loop on its first call for the array types it meets, and caches it.
+    """
 
     def __init__(self, f, layout):
-        self.f, self.layout = f, layout
         self.cores, self.out = _layout(layout)
-        self.gufunc = None
+        self.kernel = formula(f)
+        self.loop = _loop(self.kernel, len(self.cores), f"{f.__module__}.{f.__name__}")
         self.__doc__, self.__name__ = f.__doc__, f.__name__
-
-    def _compile(self):
-        # numba names core dimensions; equal sizes share a name, so numba checks nothing that
-        # the Python validation has not checked already. The output is the last argument,
-        # declared writable, since numba's signatures cannot state an output size of their own.
-        name = lambda core: "(" + ",".join(f"n{d}" for d in core) + ")"
-        array = lambda core: "float64" + (f"[{', '.join(':' * len(core))}]" if core else "")
-        types = [array(c) for c in self.cores] + [array(self.out)]
-        layout = ",".join(name(c) for c in self.cores + [self.out])
-        with _CacheHere():
-            self.gufunc = numba.guvectorize(
-                [f"void({', '.join(types)})"], layout, writable_args=(len(self.cores),),
-                cache=True)(self.f)
 
     def batch(self, *arrays):
         """The broadcast batch shape of ``arrays`` (leading dimensions before the cores)."""
@@ -136,9 +158,10 @@ class Batched:
                                      for a, c in zip(arrays, self.cores)))
 
     def __call__(self, *arrays):
-        out = np.empty(self.batch(*arrays) + self.out)
+        batch = self.batch(*arrays)
+        out = np.empty(batch + self.out)
         if out.size:
-            if self.gufunc is None:
-                self._compile()
-            self.gufunc(*arrays, out)
+            flat = [np.broadcast_to(a, batch + c).reshape((-1,) + c)
+                    for a, c in zip(arrays, self.cores)]
+            self.loop(*flat, out.reshape((-1,) + self.out))
         return out

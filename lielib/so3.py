@@ -19,8 +19,8 @@ Numerics. Every formula is ``I + alpha hat(w) + beta hat(w)^2`` (:func:`i_plus_h
 coefficients that are functions of the angle ``t = |w|``, each a public function named after
 its closed form (:func:`sin_over_t`, :func:`one_minus_cos_over_t2`, :func:`t_minus_sin_over_t3`,
 :func:`inv_t2_minus_cot_half_over_2t`, :func:`tan_half_over_t`). The Rodrigues coefficients come
-from the half-angle tangent ``tan(t/2)`` (no cancellation at any angle) and equal their limits
-below ``TINY_ANGLE``; a coefficient whose closed form cancels near 0 is its Taylor series below
+from the sine and cosine of the half angle ``t/2`` (no cancellation at any angle) and equal
+their limits below ``TINY_ANGLE``; a coefficient whose closed form cancels near 0 is its Taylor series below
 ``SERIES_BELOW`` (its coefficients are public too: ``*_SERIES``, in powers of ``t^2``). ``log``
 takes the angle from ``atan2`` and, when ``cos(theta) < 0``, the axis from the symmetric part
 ``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
@@ -60,8 +60,8 @@ LOG_AXIS_FROM_SYMMETRIC_BELOW_COS = 0.0
 #: ``to_cayley`` refuses angles within this distance of pi (|c| = tan(theta/2) > ~2e9).
 CAYLEY_PI_TOL = 1e-9
 #: Below this angle sin(t)/t = 1, (1 - cos t)/t^2 = 1/2 and tan(t/2)/t = 1/2 in double precision
-#: (the next terms, t^2/6, t^2/24 and t^2/24, are below half an ulp), so the half-angle forms are
-#: evaluated at TINY_ANGLE instead of at t, which also removes the 0/0 at t = 0.
+#: (the next terms, t^2/6, t^2/24 and t^2/24, are below half an ulp), so the Rodrigues
+#: coefficients are evaluated at TINY_ANGLE instead of at t, which also removes the 0/0 at t = 0.
 TINY_ANGLE = 1e-8
 
 _I3 = np.eye(3)
@@ -100,13 +100,12 @@ def series(coefficients, t2):
 
 @formula
 def rodrigues_coefficients(t):
-    """``(sin t / t, (1 - cos t) / t^2)`` from ``tau = tan(t/2)``, which cancels nowhere:
-    ``sin t / t = 2 tau / (t (1 + tau^2))`` and ``(1 - cos t) / t^2 = (tau / t) (sin t / t)``;
+    """``(sin t / t, (1 - cos t) / t^2)`` from the half angle, which cancels nowhere: with
+    ``s = sin(t/2) / (t/2)``, ``sin t / t = s cos(t/2)`` and ``(1 - cos t) / t^2 = s^2 / 2``;
     evaluated at ``max(t, TINY_ANGLE)``, below which both equal their limits 1 and 1/2."""
     t = max(t, TINY_ANGLE)
-    tau = math.tan(0.5 * t)
-    a = 2.0 * tau / (t * (1.0 + tau * tau))
-    return a, tau / t * a
+    s = math.sin(0.5 * t) / (0.5 * t)
+    return s * math.cos(0.5 * t), 0.5 * s * s
 
 
 @formula

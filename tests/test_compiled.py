@@ -160,15 +160,16 @@ def test_cache_in_a_fresh_copy_is_reused_and_never_stale(tmp_path):
     first, cache = _run(copy)
     assert cache.parent == copy / "lielib" / "__pycache__"
     files = _cached_files(cache)
-    assert any(p.name.startswith("guf-se3._exp") for p in files)
+    assert any(p.name.startswith("_compiled.loop.lielib.se3._exp") for p in files)
     again, cache2 = _run(copy)
     assert again == first and cache2 == cache and _cached_files(cache) == files
     # se3's exp inlines so3's Rodrigues coefficients; numba alone keys se3's kernel on se3.py.
-    # Edit so3.py only (the translation gets the coefficient a = sin(t)/t doubled): the next
-    # process must compile afresh and see the edit, and the old directory is removed.
+    # Edit so3.py only (the translation gets the coefficient b = (1 - cos t)/t^2 doubled):
+    # the next process must compile afresh and see the edit, and the old directory is removed.
     so3_py = copy / "lielib" / "so3.py"
     text = so3_py.read_text()
-    edited = text.replace("    return a, tau / t * a\n", "    return a, 2.0 * tau / t * a\n")
+    edited = text.replace("    return s * math.cos(0.5 * t), 0.5 * s * s\n",
+                          "    return s * math.cos(0.5 * t), s * s\n")
     assert edited != text
     so3_py.write_text(edited)
     changed, cache3 = _run(copy)
