@@ -188,8 +188,9 @@ def test_log_is_half_se3_log(rng):
     np.testing.assert_allclose(dq.log(-dq.from_matrix(T)), L, atol=1e-15)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-8, 1e-4, 1e-2, 0.0999, 0.1001, 0.5, 2.0,
-                                   np.pi - 1e-3, np.pi - 1e-6, np.pi - 1e-9])
+# angle = 2 h: 2 -+ 2e-3 straddles h = 1, where the coefficients of exp and log switch series
+@pytest.mark.parametrize("angle", [0.0, 1e-12, 1e-8, 1e-4, 1e-2, 0.0999, 0.1001, 0.5, 1.998, 2.0,
+                                   2.002, np.pi - 1e-3, np.pi - 1e-6, np.pi - 1e-9])
 def test_exp_log_round_trip(angle, rng):
     xi = twist(rng, 20, angle)
     v = half_twist(xi)
@@ -212,7 +213,9 @@ def _exp_reference(v):
                                         *(s * b + wu * c2 * a for a, b in zip(w, u))]])
 
 
-@pytest.mark.parametrize("h", [0.0, 1e-12, 1e-6, 1e-3, 0.0499, 0.0501, 0.7, np.pi / 2 - 1e-9])
+# h = 1 +- 1e-3: where so3.t_minus_sin_over_t3, of which exp's c is made, switches to its series
+@pytest.mark.parametrize("h", [0.0, 1e-12, 1e-6, 1e-3, 0.0499, 0.0501, 0.7, 0.999, 1.001,
+                               np.pi / 2 - 1e-9])
 def test_exp_against_mpmath(h, rng):
     for _ in range(5):
         axis = rng.normal(size=3)
