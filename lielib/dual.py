@@ -27,6 +27,21 @@ def _nonzero_real(a, what, shape):
         raise ValueError(f"{what}: real part is zero (no inverse in the dual numbers; shape {shape})")
 
 
+def _positive(x, what):
+    x = _as_dual(x)
+    if np.any(x.re <= 0):
+        raise ValueError(f"{what}: real part must be > 0 (shape {x.shape})")
+    return x
+
+
+def _vectors(what, a, b):
+    a, b = _as_dual(a, "a"), _as_dual(b, "b")
+    for name, v in (("a", a), ("b", b)):
+        if v.ndim < 1 or v.shape[-1] != 3:
+            raise ValueError(f"{what}: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+    return a, b
+
+
 class Dual:
     """Dual number (array) ``re + eps du`` with ``eps**2 == 0``; Gallo (2022) sec. 6.5.1.
 
@@ -147,11 +162,7 @@ def apply(f, df, x):
 
 def sqrt(x):
     """sqrt(a + eps b) = sqrt(a) + eps b / (2 sqrt(a)), a > 0 (a = 0 has no derivative)."""
-    x = _as_dual(x)
-    if np.any(x.re <= 0):
-        raise ValueError(f"sqrt: real part must be > 0 (shape {x.shape})")
-    r = np.sqrt(x.re)
-    return Dual(r, x.du / (2.0 * r))
+    return apply(np.sqrt, lambda a: 0.5 / np.sqrt(a), _positive(x, "sqrt"))
 
 
 def sin(x):
@@ -171,17 +182,12 @@ def tan(x):
 
 def exp(x):
     """exp(a + eps b) = e^a (1 + eps b)."""
-    x = _as_dual(x)
-    e = np.exp(x.re)
-    return Dual(e, e * x.du)
+    return apply(np.exp, np.exp, x)
 
 
 def log(x):
     """log(a + eps b) = log a + eps b / a, a > 0."""
-    x = _as_dual(x)
-    if np.any(x.re <= 0):
-        raise ValueError(f"log: real part must be > 0 (shape {x.shape})")
-    return Dual(np.log(x.re), x.du / x.re)
+    return apply(np.log, np.reciprocal, _positive(x, "log"))
 
 
 def arctan2(y, x):
@@ -222,18 +228,12 @@ def dot(a, b):
     products instead of their sum. For unit lines it is the cosine of the dual angle between
     them, cos(theta + eps d) = cos theta - eps d sin theta.
     """
-    a, b = _as_dual(a, "a"), _as_dual(b, "b")
-    for name, v in (("a", a), ("b", b)):
-        if v.ndim < 1 or v.shape[-1] != 3:
-            raise ValueError(f"dot: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+    a, b = _vectors("dot", a, b)
     return Dual(np.sum(a.re * b.re, axis=-1),
                 np.sum(a.re * b.du + a.du * b.re, axis=-1))
 
 
 def cross(a, b):
     """Dual cross product a x b = a.re x b.re + eps (a.re x b.du + a.du x b.re); Gallo eq. (344)."""
-    a, b = _as_dual(a, "a"), _as_dual(b, "b")
-    for name, v in (("a", a), ("b", b)):
-        if v.ndim < 1 or v.shape[-1] != 3:
-            raise ValueError(f"cross: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+    a, b = _vectors("cross", a, b)
     return Dual(np.cross(a.re, b.re), np.cross(a.re, b.du) + np.cross(a.du, b.re))

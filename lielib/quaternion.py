@@ -27,10 +27,6 @@ __all__ = [
 ]
 
 
-def _parts(q):
-    return q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-
-
 def _unit(q, name="q"):
     # Rescaling after the tolerance check keeps a product orthonormal to rounding even for a
     # quaternion that is unit only to 1e-6 (e.g. read from a file with few digits).
@@ -247,33 +243,23 @@ def _rotate(q, v, out):
 
 
 def left_matrix(q):
-    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` (Gallo 2022, Eq. 246).
+    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` (Gallo 2022, Eq. 246): its
+    column j is ``q e_j``, the product with the j-th unit quaternion. (..., 4) -> (..., 4, 4).
 
     Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     q = _check.array(q, "q", (4,))
-    w, x, y, z = _parts(q)
-    return np.stack([
-        np.stack([w, -x, -y, -z], axis=-1),
-        np.stack([x, w, -z, y], axis=-1),
-        np.stack([y, z, w, -x], axis=-1),
-        np.stack([z, -y, x, w], axis=-1),
-    ], axis=-2)
+    return np.swapaxes(multiply(q[..., None, :], np.eye(4)), -1, -2)
 
 
 def right_matrix(q):
-    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` (Gallo 2022, Eq. 246).
+    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` (Gallo 2022, Eq. 246): its
+    column j is ``e_j q``. (..., 4) -> (..., 4, 4).
 
     Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     q = _check.array(q, "q", (4,))
-    w, x, y, z = _parts(q)
-    return np.stack([
-        np.stack([w, -x, -y, -z], axis=-1),
-        np.stack([x, w, z, -y], axis=-1),
-        np.stack([y, -z, w, x], axis=-1),
-        np.stack([z, y, -x, w], axis=-1),
-    ], axis=-2)
+    return np.swapaxes(multiply(np.eye(4), q[..., None, :]), -1, -2)
 
 
 def from_scalar_last(q):

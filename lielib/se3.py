@@ -74,6 +74,13 @@ def _split(xi, name="xi"):
     return xi, xi[..., :3], xi[..., 3:]
 
 
+def _blocks(A, B, C):
+    """The 6x6 block matrices ``[[A, B], [0, C]]`` of (..., 3, 3) blocks (they broadcast)."""
+    A, B, C = np.broadcast_arrays(A, B, C)
+    return np.concatenate([np.concatenate([A, B], -1),
+                           np.concatenate([np.zeros_like(A), C], -1)], -2)
+
+
 # ---------------------------------------------------------------------------------------------
 # Lie algebra
 
@@ -150,11 +157,7 @@ def adjoint(T, tol=POSE_TOL):
     """
     T = _check.pose(T, "T", tol)
     R, t = T[..., :3, :3], T[..., :3, 3]
-    A = np.zeros(T.shape[:-2] + (6, 6))
-    A[..., :3, :3] = R
-    A[..., :3, 3:] = so3.hat(t) @ R
-    A[..., 3:, 3:] = R
-    return A
+    return _blocks(R, so3.hat(t) @ R, R)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -188,12 +191,8 @@ def jac_left(xi):
     ``Exp(xi + d) ~ Exp(J_l(xi) d) Exp(xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
     """
     xi, rho, phi = _split(xi)
-    J = np.zeros(xi.shape[:-1] + (6, 6))
     Jl = so3.jac_left(phi)
-    J[..., :3, :3] = Jl
-    J[..., :3, 3:] = q_matrix(xi)
-    J[..., 3:, 3:] = Jl
-    return J
+    return _blocks(Jl, q_matrix(xi), Jl)
 
 
 def jac_right(xi):
@@ -217,11 +216,7 @@ def jac_left_inv(xi):
     """
     xi, rho, phi = _split(xi)
     Ji = so3.jac_left_inv(phi)
-    J = np.zeros(xi.shape[:-1] + (6, 6))
-    J[..., :3, :3] = Ji
-    J[..., :3, 3:] = -Ji @ q_matrix(xi) @ Ji
-    J[..., 3:, 3:] = Ji
-    return J
+    return _blocks(Ji, -Ji @ q_matrix(xi) @ Ji, Ji)
 
 
 def jac_right_inv(xi):
@@ -256,11 +251,7 @@ def inverse(T, tol=POSE_TOL):
     """``T^-1 = [[R^T, -R^T t], [0, 1]]`` (closed form, exact for any pose)."""
     T = _check.pose(T, "T", tol)
     Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    out = np.zeros_like(T)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -(Rt @ T[..., :3, 3:4])[..., 0]
-    out[..., 3, 3] = 1.0
-    return out
+    return _pose(Rt, -(Rt @ T[..., :3, 3:4])[..., 0])
 
 
 def act(T, p, tol=POSE_TOL):
@@ -276,13 +267,12 @@ def _act(T, p, out):
 
 def from_rt(R, t, tol=POSE_TOL):
     """Pose ``[[R, t], [0, 1]]`` from a rotation (..., 3, 3) and a translation (..., 3)."""
-    R = _check.rotation(R, "R", tol)
-    t = _check.array(t, "t", (3,))
-    shape = np.broadcast_shapes(R.shape[:-2], t.shape[:-1])
-    T = np.zeros(shape + (4, 4))
-    T[..., :3, :3] = R
-    T[..., :3, 3] = t
-    T[..., 3, 3] = 1.0
+    return _pose(_check.rotation(R, "R", tol), _check.array(t, "t", (3,)))
+
+
+def _pose(R, t):
+    T = np.zeros(np.broadcast_shapes(R.shape[:-2], t.shape[:-1]) + (4, 4))
+    T[..., :3, :3], T[..., :3, 3], T[..., 3, 3] = R, t, 1.0
     return T
 
 
@@ -394,12 +384,8 @@ def curly_hat(xi):
     eq. (12) (their curly wedge). (..., 6) -> (..., 6, 6).
     """
     xi, rho, phi = _split(xi)
-    A = np.zeros(xi.shape[:-1] + (6, 6))
     F = so3.hat(phi)
-    A[..., :3, :3] = F
-    A[..., :3, 3:] = so3.hat(rho)
-    A[..., 3:, 3:] = F
-    return A
+    return _blocks(F, so3.hat(rho), F)
 
 
 def bch(a, b, order=3):
