@@ -148,7 +148,9 @@ class Batched:
 
     def __init__(self, f, layout):
         self.cores, self.out = _layout(layout)
-        self.kernel = formula(f)
+        # Inlined into its loop at numba's level: compiled once, there, and cached with it.
+        with _CacheHere():
+            self.kernel = numba.njit(inline="always", **OPTIONS)(f)
         self.loop = _loop(self.kernel, len(self.cores), f"{f.__module__}.{f.__name__}")
         self.__doc__, self.__name__ = f.__doc__, f.__name__
 
