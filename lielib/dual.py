@@ -22,11 +22,6 @@ def _as_dual(x, name="x"):
     return x if isinstance(x, Dual) else Dual(x, 0.0, name=name)
 
 
-def _nonzero_real(a, what, shape):
-    if np.any(a == 0.0):
-        raise ValueError(f"{what}: real part is zero (no inverse in the dual numbers; shape {shape})")
-
-
 def _positive(x, what):
     x = _as_dual(x)
     if np.any(x.re <= 0):
@@ -125,7 +120,9 @@ class Dual:
 
     def __truediv__(self, other):
         o = _as_dual(other, "divisor")
-        _nonzero_real(o.re, "divisor", o.shape)
+        if np.any(o.re == 0.0):
+            raise ValueError(f"divisor: real part is zero (no inverse in the dual numbers; "
+                             f"shape {o.shape})")
         return Dual(self.re / o.re, (self.du * o.re - self.re * o.du) / o.re**2)
 
     def __rtruediv__(self, other):

@@ -184,7 +184,4 @@ def rate_jacobian(angles, seq, frame="body"):
     else:
         P23 = P[1] @ P[2]
         cols = [a[0] @ P23, a[1] @ P[2], np.broadcast_to(a[2], t.shape)]  # a^T P = (P^T a)^T
-    by_angle = [None] * 3
-    for k, i in enumerate(order):
-        by_angle[i] = cols[k]
-    return np.stack(by_angle, axis=-1)
+    return np.stack(cols if intrinsic else cols[::-1], axis=-1)    # in the order of angles
