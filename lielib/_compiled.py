@@ -7,13 +7,15 @@ A formula is written once, for one element, in plain Python on scalars and small
   on scalars (the coefficients ``so3.sin_over_t(t)`` ...) and from other formulas, which
   inline it;
 * :func:`batched` turns a per-element function ``f(*inputs, out)`` into a function of batches:
-  a compiled loop over the leading dimensions (they broadcast, as a generalized ufunc's do),
-  compiled on its first call, returning a new array ``batch + out_shape``. Arguments must already be float64 arrays
-  of the right trailing shapes: validation happens in Python before (see :mod:`lielib._check`).
+  a compiled loop over the leading dimensions (they broadcast, as a generalized ufunc's do)
+  with ``f`` inlined, compiled on its first call, returning a new array ``batch + out_shape``.
+  Arguments must already be float64 arrays of the right trailing shapes: validation happens
+  in Python before (see :mod:`lielib._check`).
 
 Cache. numba stores compiled code on disk (``cache=True``) and keys it on the mtime and size of
-the function's own source file only. A formula of se3.py inlines coefficients of so3.py, so an
-edit of so3.py alone would leave se3's kernels stale. The cache therefore lives in a directory
+the function's own source file only: this file for the loops, which inline formulas of so3.py,
+se3.py, ..., and se3.py for a formula of se3.py that inlines coefficients of so3.py. An edit of
+so3.py alone would leave those stale. The cache therefore lives in a directory
 named after a digest of the sources of every lielib module that uses this one
 (:data:`CACHE_DIR`): any edit of them selects a fresh directory and everything recompiles. The
 directory is ``lielib/__pycache__/numba-<digest>`` when the package directory is writable

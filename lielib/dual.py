@@ -33,7 +33,8 @@ def _vectors(what, a, b):
     a, b = _as_dual(a, "a"), _as_dual(b, "b")
     for name, v in (("a", a), ("b", b)):
         if v.ndim < 1 or v.shape[-1] != 3:
-            raise ValueError(f"{what}: {name} must be a dual 3-vector (..., 3), got shape {v.shape}")
+            raise ValueError(f"{what}: {name} must be a dual 3-vector (..., 3), "
+                             f"got shape {v.shape}")
     return a, b
 
 
