@@ -130,12 +130,23 @@ def test_cache_directory_choice(tmp_path, monkeypatch):
     assert _compiled._cache_dir().parent.parent == Path(__import__("tempfile").gettempdir())
 
 
-RUN = """
+# se3.exp, so3.exp and quaternion.exp: three formulas whose loops share one code object (one
+# input each) and are told apart in numba's cache by their qualnames only.
+XI = [0.3, -0.2, 0.1, 0.4, 0.5, -0.6]
+RUN = f"""
 import numpy as np
-from lielib import _compiled, se3
-print(repr(float(se3.exp(np.array([0.3, -0.2, 0.1, 0.4, 0.5, -0.6]))[0, 3])))
+from lielib import _compiled, quaternion, se3, so3
+xi = np.array({XI})
+print(repr(float(se3.exp(xi)[0, 3])), repr(float(so3.exp(xi[3:])[0, 1])),
+      repr(float(quaternion.exp(xi[3:])[1])))
 print(_compiled.CACHE_DIR)
 """
+
+
+def _values():
+    xi = np.array(XI)
+    return (float(se3.exp(xi)[0, 3]), float(so3.exp(xi[3:])[0, 1]),
+            float(quaternion.exp(xi[3:])[1]))
 
 
 def _run(copy):
@@ -143,7 +154,7 @@ def _run(copy):
     env["PYTHONPATH"] = str(copy)
     out = subprocess.run([sys.executable, "-c", RUN], env=env, cwd=copy, capture_output=True,
                          text=True, timeout=600, check=True).stdout.split()
-    return float(out[0]), Path(out[1])
+    return tuple(float(v) for v in out[:3]), Path(out[3])
 
 
 def _cached_files(directory):
@@ -163,6 +174,7 @@ def test_cache_in_a_fresh_copy_is_reused_and_never_stale(tmp_path):
     assert any(p.name.startswith("_compiled.loop.lielib.se3._exp") for p in files)
     again, cache2 = _run(copy)
     assert again == first and cache2 == cache and _cached_files(cache) == files
+    assert first == _values()         # each formula's loop loaded, not another's
     # se3's exp inlines so3's Rodrigues coefficients; numba alone keys se3's kernel on se3.py.
     # Edit so3.py only (the translation gets the coefficient b = (1 - cos t)/t^2 doubled):
     # the next process must compile afresh and see the edit, and the old directory is removed.
@@ -174,4 +186,4 @@ def test_cache_in_a_fresh_copy_is_reused_and_never_stale(tmp_path):
     so3_py.write_text(edited)
     changed, cache3 = _run(copy)
     assert cache3 != cache and not cache.exists()
-    assert abs(changed - first) > 1e-3
+    assert abs(changed[0] - first[0]) > 1e-3
