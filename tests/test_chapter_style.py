@@ -215,7 +215,7 @@ PLUMBING = {"identity", "agree", "jacobian", "covariance", "series", "replicates
             "refute_identity", "refute_value"}
 # Chapters that still show plumbing in view (strict, as NOT_YET): the earlier split of the
 # pilot and Part III moved derivations into view but left some checks there.
-PLUMBING_IN_VIEW = {"part1/rotations-about-an-axis.md", "part3/confidence-regions.md",
+PLUMBING_IN_VIEW = {"part3/confidence-regions.md",
                     "part3/gaussian-lie-groups.md", "part3/kinematic-chains.md",
                     "part3/small-transformations.md"}
 
