@@ -36,10 +36,11 @@ SCENE_WAIT_MS = 4000  # a scene's viewer loads its bundle and renders its first 
 SHOT_TIMEOUT_MS = 300_000
 
 # What a printed page does not need, and code that must wrap rather than be cut at the margin.
-# The theme prints the page's title as plain text above the article ("F_{0,n}" as TeX) and hides
-# the article's own heading; the printed book shows the article's heading, typeset by MathJax.
+# The theme prints the page's title as plain text ("F_{0,n}" as TeX) and a list of its sections
+# above the article, and hides the article's own heading; the printed book opens each chapter
+# with the article's heading, typeset by MathJax (the book's contents page lists the chapters).
 PRINT_CSS = """
-#jb-print-docs-body > h1 { display: none !important; }
+#jb-print-docs-body { display: none !important; }
 .bd-main .bd-content .bd-article h1:first-of-type { display: block !important; }
 .bd-header, .bd-sidebar-primary, .bd-sidebar-secondary, .bd-footer, .bd-footer-article,
 .prev-next-area, .header-article, #pst-back-to-top, .bd-header-announcement,
