@@ -311,17 +311,19 @@ def build(html_dir=HTML, out=OUT):
 MONOSPACE = ("Mono", "Courier")
 
 
-def _prose(pg):
-    """A page's text outside code: code is printed in a monospace font and may well hold TeX
-    (the source of a formula's LaTeX), prose never should."""
+def _read(pg):
+    """A page's text, and its text outside code, from one pass over the page: code is printed
+    in a monospace font and may well hold TeX (the source of a formula's LaTeX), prose never
+    should. NFKC undoes the ligatures the fonts print ("fi" comes out as one glyph)."""
     runs = []
 
     def visit(text, cm, tm, font, size):
         name = str(font.get("/BaseFont", "")) if font is not None else ""
         if not any(mark in name for mark in MONOSPACE):
             runs.append(text)
-    pg.extract_text(visitor_text=visit)
-    return unicodedata.normalize("NFKC", "".join(runs))
+    text = pg.extract_text(visitor_text=visit) or ""
+    return (unicodedata.normalize("NFKC", text),
+            unicodedata.normalize("NFKC", "".join(runs)))
 
 
 def problems(pdf_path, chapters):
@@ -342,8 +344,7 @@ def problems(pdf_path, chapters):
             else:
                 titles.add((item.title, reader.get_destination_page_number(item)))
     walk(reader.outline)
-    # NFKC undoes the ligatures the fonts print ("fi" comes out as one glyph).
-    texts = [unicodedata.normalize("NFKC", pg.extract_text() or "") for pg in reader.pages]
+    texts, prose = zip(*[_read(pg) for pg in reader.pages]) if reader.pages else ((), ())
     for c in chapters:
         if (c["title"], c["first"]) not in titles:
             found.append(f"no outline entry for {c['title']!r} at page {c['first'] + 1}")
@@ -354,10 +355,9 @@ def problems(pdf_path, chapters):
         images = sum(len(pg.images) for pg in reader.pages[c["first"]:c["first"] + c["pages"]])
         if images < c["figures"]:
             found.append(f"{c['page']}: {c['figures']} figures but {images} images printed")
-    for i, pg in enumerate(reader.pages):
-        prose = _prose(pg)
+    for i, text in enumerate(prose):
         for mark in RAW_TEX:
-            if mark in prose:
+            if mark in text:
                 found.append(f"page {i + 1}: raw TeX {mark!r}")
     numbered = chapters[0]["first"] if chapters else 0
     for i, text in enumerate(texts[numbered:], start=numbered):
