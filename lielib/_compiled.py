@@ -156,16 +156,15 @@ class Batched:
         self.loop = _loop(self.kernel, len(self.cores), f"{f.__module__}.{f.__name__}")
         self.__doc__, self.__name__ = f.__doc__, f.__name__
 
-    def batch(self, *arrays):
-        """The broadcast batch shape of ``arrays`` (leading dimensions before the cores)."""
-        return np.broadcast_shapes(*(np.shape(a)[:np.ndim(a) - len(c)]
-                                     for a, c in zip(arrays, self.cores)))
-
     def __call__(self, *arrays):
-        batch = self.batch(*arrays)
+        arrays = [a if type(a) is np.ndarray else np.asarray(a) for a in arrays]
+        shapes = [a.shape[:a.ndim - len(c)] for a, c in zip(arrays, self.cores)]
+        # Most calls have one batch shape for all inputs: nothing to broadcast.
+        same = all(s == shapes[0] for s in shapes)
+        batch = shapes[0] if same else np.broadcast_shapes(*shapes)
         out = np.empty(batch + self.out)
         if out.size:
-            flat = [np.broadcast_to(a, batch + c).reshape((-1,) + c)
+            flat = [(a if same else np.broadcast_to(a, batch + c)).reshape((-1,) + c)
                     for a, c in zip(arrays, self.cores)]
             self.loop(*flat, out.reshape((-1,) + self.out))
         return out

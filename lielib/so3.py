@@ -221,13 +221,18 @@ def exp(w):
 
     Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
     """
-    return _exp(_check.array(w, "w", (3,)))
+    w = _check.array(w, "w", (3,))
+    return _i_plus_hat(_rodrigues(w), w)
 
 
-@batched("(3)->(3,3)")
-def _exp(w, R):
-    a, b = rodrigues_coefficients(math.sqrt(dot(w, w)))
-    i_plus_hat(a, b, w, R)
+@batched("(3)->(2)")
+def _rodrigues(w, ab):
+    ab[0], ab[1] = rodrigues_coefficients(math.sqrt(dot(w, w)))
+
+
+@batched("(2),(3)->(3,3)")
+def _i_plus_hat(ab, w, M):
+    i_plus_hat(ab[0], ab[1], w, M)
 
 
 def log(R, tol=ROTATION_TOL):
