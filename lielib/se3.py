@@ -17,9 +17,8 @@ Sources: E. Gallo (2022), sections 6.3-6.4 (homogeneous matrix, exp, log), 6.8 (
 ``seeds/002_16dc2a4a14007e59.txt``.
 
 Speed. ``exp``, ``log``, ``compose`` and ``act`` are per-element formulas compiled by numba
-(:mod:`lielib._compiled`) on the SO(3) formulas of :mod:`lielib.so3`; the translation parts
-are ``J v = v + b phi x v + c hat(phi)^2 v`` (:func:`lielib.so3.i_plus_hat_times`), without
-forming the matrix.
+(:mod:`lielib._compiled`) on those of :mod:`lielib.so3`; the translation parts are
+``J v = v + b phi x v + c hat(phi)^2 v`` (:func:`lielib.so3.i_plus_hat_times`), no matrix formed.
 """
 
 import math
@@ -61,7 +60,8 @@ def q_coefficients(t):
     if t < SERIES_BELOW_Q:
         return c1, series(Q2_SERIES, t * t), series(Q3_SERIES, t * t)
     s, c = math.sin(t), math.cos(t)
-    return c1, (t * t + 2.0 * c - 2.0) / (2.0 * t ** 4), (2.0 * t - 3.0 * s + t * c) / (2.0 * t ** 5)
+    return (c1, (t * t + 2.0 * c - 2.0) / (2.0 * t ** 4),
+            (2.0 * t - 3.0 * s + t * c) / (2.0 * t ** 5))
 
 
 @batched("(3)->(3)")
@@ -81,15 +81,10 @@ def _blocks(A, B, C):
                            np.concatenate([np.zeros_like(A), C], -1)], -2)
 
 
-# ---------------------------------------------------------------------------------------------
-# Lie algebra
-
-
+# -- Lie algebra -------------------------------------------------------------------------------
 def hat(xi):
-    """Twist matrix ``hat(xi) = [[hat(phi), rho], [0, 0]]`` of ``xi = (rho, phi)``.
-
-    Gallo (2022) eq. (328). (..., 6) -> (..., 4, 4).
-    """
+    """Twist matrix ``hat(xi) = [[hat(phi), rho], [0, 0]]`` of ``xi = (rho, phi)``; Gallo (2022)
+    eq. (328). (..., 6) -> (..., 4, 4)."""
     xi, rho, phi = _split(xi)
     X = np.zeros(xi.shape[:-1] + (4, 4))
     X[..., :3, :3] = so3.hat(phi)
@@ -98,25 +93,19 @@ def hat(xi):
 
 
 def vee(X):
-    """``(rho, phi)`` of a twist matrix: ``rho = X[:3, 3]``, ``phi = so3.vee(X[:3, :3])``.
-
-    Reads the entries (the skew part of the rotation block, see :func:`lielib.so3.vee`); the
-    bottom row is ignored. (..., 4, 4) -> (..., 6).
-    """
+    """``(rho, phi)`` of a twist matrix: ``rho = X[:3, 3]``, ``phi = so3.vee(X[:3, :3])`` (the
+    skew part of the rotation block, see :func:`lielib.so3.vee`); the bottom row is ignored.
+    (..., 4, 4) -> (..., 6)."""
     X = _check.array(X, "X", (4, 4))
     return np.concatenate([X[..., :3, 3], so3.vee(X[..., :3, :3])], axis=-1)
 
 
-# ---------------------------------------------------------------------------------------------
-# Exponential and logarithm
-
-
+# -- exponential and logarithm -----------------------------------------------------------------
 def exp(xi):
-    """``Exp(rho, phi) = [[Exp(phi), J_l(phi) rho], [0, 1]]``.
+    """``Exp(rho, phi) = [[Exp(phi), J_l(phi) rho], [0, 1]]``. (..., 6) -> (..., 4, 4).
 
     Gallo (2022) eq. (335) writes the translation as ``((I - Exp(r)) hat(r) s + r r^T s)/|r|^2``,
     which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there.
-    (..., 6) -> (..., 4, 4).
     """
     return _exp(_check.array(xi, "xi", (6,)))
 
@@ -149,21 +138,15 @@ def _log(T, xi):
 
 
 def adjoint(T, tol=POSE_TOL):
-    """Adjoint in (rho, phi) order, ``Ad_T = [[R, hat(t) R], [0, R]]``.
-
-    ``Ad_T xi = vee(T hat(xi) T^-1)``, so ``T Exp(xi) T^-1 = Exp(Ad_T xi)``.
-
-    Gallo (2022) eq. (434). (..., 4, 4) -> (..., 6, 6).
-    """
+    """Adjoint in (rho, phi) order, ``Ad_T = [[R, hat(t) R], [0, R]]``; Gallo (2022) eq. (434).
+    ``Ad_T xi = vee(T hat(xi) T^-1)``, so ``T Exp(xi) T^-1 = Exp(Ad_T xi)``. (..., 4, 4) ->
+    (..., 6, 6)."""
     T = _check.pose(T, "T", tol)
     R, t = T[..., :3, :3], T[..., :3, 3]
     return _blocks(R, so3.hat(t) @ R, R)
 
 
-# ---------------------------------------------------------------------------------------------
-# Jacobians of Exp
-
-
+# -- Jacobians of Exp (tangent vectors (rho, phi), translation first) ---------------------------
 def q_matrix(xi):
     """Barfoot's ``Q(rho, phi)``, the upper-right block of ``J_l(xi)`` (Gallo 2022, eq. 441)::
 
@@ -186,53 +169,35 @@ def q_matrix(xi):
 
 
 def jac_left(xi):
-    """Left Jacobian ``J_l(xi) = [[J_l(phi), Q(rho, phi)], [0, J_l(phi)]]``.
-
-    ``Exp(xi + d) ~ Exp(J_l(xi) d) Exp(xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
-    """
+    """Left Jacobian ``J_l(xi) = [[J_l(phi), Q(rho, phi)], [0, J_l(phi)]]``:
+    ``Exp(xi + d) ~ Exp(J_l(xi) d) Exp(xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6)."""
     xi, rho, phi = _split(xi)
     Jl = so3.jac_left(phi)
     return _blocks(Jl, q_matrix(xi), Jl)
 
 
 def jac_right(xi):
-    """Right Jacobian ``J_r(xi) = J_l(-xi)``; ``Exp(xi + d) ~ Exp(xi) Exp(J_r(xi) d)``.
-
-    Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    """
-    xi = _check.array(xi, "xi", (6,))
-    return jac_left(-xi)
+    """Right Jacobian ``J_r(xi) = J_l(-xi)``, ``xi = (rho, phi)``:
+    ``Exp(xi + d) ~ Exp(xi) Exp(J_r(xi) d)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6)."""
+    return jac_left(-_check.array(xi, "xi", (6,)))
 
 
 def jac_left_inv(xi):
-    """``J_l^-1(xi) = [[J_l^-1(phi), -J_l^-1(phi) Q J_l^-1(phi)], [0, J_l^-1(phi)]]``.
-
-    Gallo (2022) Table 16; regular up to and at angle pi. (..., 6) -> (..., 6, 6).
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    The left Jacobian's inverse: ``Log(Exp(d) Exp(xi)) ~ xi + J_l^-1(xi) d``.
-    """
+    """Inverse left Jacobian ``J_l^-1(xi) = [[Ji, -Ji Q Ji], [0, Ji]]``, ``Ji = J_l^-1(phi)``,
+    ``xi = (rho, phi)``: ``Log(Exp(d) Exp(xi)) ~ xi + J_l^-1(xi) d``. Gallo (2022) Table 16;
+    regular up to and at angle pi. (..., 6) -> (..., 6, 6)."""
     xi, rho, phi = _split(xi)
     Ji = so3.jac_left_inv(phi)
     return _blocks(Ji, -Ji @ q_matrix(xi) @ Ji, Ji)
 
 
 def jac_right_inv(xi):
-    """``J_r^-1(xi) = J_l^-1(-xi)``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6).
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    The right Jacobian's inverse: ``Log(Exp(xi) Exp(d)) ~ xi + J_r^-1(xi) d``.
-    """
-    xi = _check.array(xi, "xi", (6,))
-    return jac_left_inv(-xi)
+    """Inverse right Jacobian ``J_r^-1(xi) = J_l^-1(-xi)``, ``xi = (rho, phi)``:
+    ``Log(Exp(xi) Exp(d)) ~ xi + J_r^-1(xi) d``. Gallo (2022) Table 16. (..., 6) -> (..., 6, 6)."""
+    return jac_left_inv(-_check.array(xi, "xi", (6,)))
 
 
-# ---------------------------------------------------------------------------------------------
-# Group operations
-
-
+# -- group operations --------------------------------------------------------------------------
 def compose(T1, T2, tol=POSE_TOL):
     """``T1 T2 = [[R1 R2, R1 t2 + t1], [0, 1]]`` (leading dimensions broadcast)."""
     return _compose(_check.pose(T1, "T1", tol), _check.pose(T2, "T2", tol))
@@ -282,81 +247,55 @@ def to_rt(T, tol=POSE_TOL):
     return T[..., :3, :3].copy(), T[..., :3, 3].copy()
 
 
-# ---------------------------------------------------------------------------------------------
-# Plus, minus, interpolation
-
-
+# -- plus, minus, interpolation (tangent vectors (rho, phi), translation first) ----------------
 def plus(T, xi, tol=POSE_TOL):
-    """Right (local) plus ``T (+) xi = T Exp(xi)``. Gallo (2022) eq. (409).
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    """
+    """Right (local) plus ``T (+) xi = T Exp(xi)``, ``xi = (rho, phi)``; Gallo (2022) eq. (409)."""
     return _check.pose(T, "T", tol) @ exp(xi)
 
 
 def minus(X, Y, tol=POSE_TOL):
-    """Right (local) minus ``Y (-) X = Log(X^-1 Y)``; ``plus(X, minus(X, Y)) == Y``.
-
-    Gallo (2022) eq. (413).
-    """
+    """Right (local) minus ``Y (-) X = Log(X^-1 Y)``; ``plus(X, minus(X, Y)) == Y``. Gallo
+    (2022) eq. (413)."""
     X, Y = _check.pose(X, "X", tol), _check.pose(Y, "Y", tol)
     return log(inverse(X, tol) @ Y, 2.0 * tol)
 
 
 def plus_left(T, xi, tol=POSE_TOL):
-    """Left (global) plus ``xi [+] T = Exp(xi) T``. Gallo (2022) eq. (411).
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    """
+    """Left (global) plus ``xi [+] T = Exp(xi) T``, ``xi = (rho, phi)``; Gallo (2022) eq. (411)."""
     return exp(xi) @ _check.pose(T, "T", tol)
 
 
 def minus_left(X, Y, tol=POSE_TOL):
     """Left (global) minus ``Y [-] X = Log(Y X^-1)``; ``plus_left(X, minus_left(X, Y)) == Y``.
-
-    Gallo (2022) eq. (415).
-    """
+    Gallo (2022) eq. (415)."""
     X, Y = _check.pose(X, "X", tol), _check.pose(Y, "Y", tol)
     return log(Y @ inverse(X, tol), 2.0 * tol)
 
 
 def interpolate(T0, T1, t, tol=POSE_TOL):
-    """Geodesic interpolation ``T(t) = T0 Exp(t Log(T0^-1 T1))``.
-
-    Constant body twist (a screw motion), ``T(0) = T0``, ``T(1) = T1``; the same path as the
-    ScLERP of unit dual quaternions (Gallo 2022, eq. 408). ``t`` is a scalar or an array
-    broadcasting against the batch shape of ``T0`` and ``T1``.
-
-    SE(3) tangent vectors are ``(rho, phi)``, translation first.
-    Dual quaternions are ``(..., 8)``: the real part first, each part scalar first ``(w, x,
-    y, z)``.
-    """
+    """Geodesic interpolation ``T(t) = T0 Exp(t xi)``, ``xi = Log(T0^-1 T1) = (rho, phi)``:
+    constant body twist (a screw motion), ``T(0) = T0``, ``T(1) = T1``; the same path as the
+    ScLERP of :func:`lielib.dualquat.sclerp` (Gallo 2022, eq. 408). ``t`` is a scalar or an
+    array broadcasting against the batch shape of ``T0`` and ``T1``."""
     T0, T1 = _check.pose(T0, "T0", tol), _check.pose(T1, "T1", tol)
     t = _check.array(t, "t", ())
-    xi = minus(T0, T1, tol)
-    return T0 @ exp(t[..., None] * xi)
+    return T0 @ exp(t[..., None] * minus(T0, T1, tol))
 
 
 def random(rng=None, size=(), translation_scale=1.0):
     """Random poses of batch shape ``size``: Haar-uniform rotation, translation
-    ``translation_scale * N(0, I_3)``. ``rng`` as in :func:`lielib.so3.random`.
-    """
+    ``translation_scale * N(0, I_3)``. ``rng`` as in :func:`lielib.so3.random`."""
     rng = np.random.default_rng(rng)
     size = (size,) if np.isscalar(size) else tuple(size)
     R = so3.random(rng, size)
-    t = translation_scale * rng.standard_normal(size + (3,))
-    return from_rt(R, t)
+    return from_rt(R, translation_scale * rng.standard_normal(size + (3,)))
 
 
-# ---------------------------------------------------------------------------------------------
-# Powers, twists of a motion, the adjoint of the algebra, BCH (Part II, chapter "Rigid motions")
-
-
+# -- powers, twists of a motion, the adjoint of the algebra, BCH (Part II, "Rigid motions") ----
 def power(T, t, tol=POSE_TOL):
     """``T^t = Exp(t Log(T))`` for any real ``t``: the screw motion of ``T`` scaled by ``t``
     (angle and translation along the screw axis both times t; Gallo 2022 eq. (130)).
-    (..., 4, 4), (...) -> (..., 4, 4).
-    """
+    (..., 4, 4), (...) -> (..., 4, 4)."""
     T = _check.pose(T, "T", tol)
     t = _check.array(t, "t", ())
     return exp(t[..., None] * log(T, tol))
@@ -366,23 +305,20 @@ def space_twist(T, T_dot, tol=POSE_TOL):
     """Space twist ``xi^E = vee(T_dot T^-1) = (t_dot - omega^N x t, omega^N)``, (rho, phi) order;
     Gallo (2022) eqs. (326), (425). -> (..., 6)."""
     T = _check.pose(T, "T", tol)
-    T_dot = _check.array(T_dot, "T_dot", (4, 4))
-    return vee(T_dot @ inverse(T, tol))
+    return vee(_check.array(T_dot, "T_dot", (4, 4)) @ inverse(T, tol))
 
 
 def body_twist(T, T_dot, tol=POSE_TOL):
     """Body twist ``xi^B = vee(T^-1 T_dot) = (R^T t_dot, omega^B)``; Gallo (2022) eqs. (327),
     (424). ``xi^E = Ad_T xi^B`` (eq. 434). -> (..., 6)."""
     T = _check.pose(T, "T", tol)
-    T_dot = _check.array(T_dot, "T_dot", (4, 4))
-    return vee(inverse(T, tol) @ T_dot)
+    return vee(inverse(T, tol) @ _check.array(T_dot, "T_dot", (4, 4)))
 
 
 def curly_hat(xi):
-    """Adjoint of the algebra in (rho, phi) order, ``ad_xi = [[hat(phi), hat(rho)], [0, hat(phi)]]``:
-    ``[hat(a), hat(b)] = hat(ad_a b)`` and ``Ad_Exp(xi) = expm(ad_xi)``. Barfoot and Furgale (2014)
-    eq. (12) (their curly wedge). (..., 6) -> (..., 6, 6).
-    """
+    """Adjoint of the algebra in (rho, phi) order, ``ad_xi = [[F, hat(rho)], [0, F]]`` with
+    ``F = hat(phi)``: ``[hat(a), hat(b)] = hat(ad_a b)`` and ``Ad_Exp(xi) = expm(ad_xi)``.
+    Barfoot and Furgale (2014) eq. (12) (their curly wedge). (..., 6) -> (..., 6, 6)."""
     xi, rho, phi = _split(xi)
     F = so3.hat(phi)
     return _blocks(F, so3.hat(rho), F)
@@ -391,19 +327,6 @@ def curly_hat(xi):
 def bch(a, b, order=3):
     """Baker-Campbell-Hausdorff series ``Log(Exp(a) Exp(b))`` on se(3), truncated after ``order``:
     ``a + b + 1/2 ad_a b + 1/12 (ad_a ad_a b + ad_b ad_b a)`` (each bracket ``[x, y] = ad_x y``).
-    The dropped terms are of fourth order. ``a``, ``b`` (..., 6), (rho, phi) order.
-    """
-    a = _check.array(a, "a", (6,))
-    b = _check.array(b, "b", (6,))
-    if order not in (1, 2, 3):
-        raise ValueError(f"bch: order must be 1, 2 or 3, got {order!r}")
-
-    def bracket(x, y):
-        return (curly_hat(x) @ y[..., None])[..., 0]
-
-    z = a + b
-    if order >= 2:
-        z = z + 0.5 * bracket(a, b)
-    if order >= 3:
-        z = z + (bracket(a, bracket(a, b)) + bracket(b, bracket(b, a))) / 12.0
-    return z
+    The dropped terms are of fourth order. ``a``, ``b`` (..., 6), (rho, phi) order."""
+    a, b = _check.array(a, "a", (6,)), _check.array(b, "b", (6,))
+    return so3.bch_series(a, b, order, lambda x, y: (curly_hat(x) @ y[..., None])[..., 0])

@@ -10,23 +10,19 @@ Conventions (the book's conventions page states them all):
 * Jacobians follow ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw) ~ Exp(J_l(w) dw) Exp(w)``;
 * leading dimensions broadcast, trailing dimensions are the object; float64 throughout.
 
-Sources: E. Gallo (2022), sections 5.3 (exp, log), 5.7 (powers, slerp, plus/minus), 5.10 (adjoint),
-5.12 and Table 8 (Jacobians) -- ``seeds/002_16dc2a4a14007e59.txt``; R. H. Taylor, lecture notes,
-slides on Rodrigues' formula, the exponential and Cayley representations and on renormalizing
-a rotation matrix -- ``seeds/001_8e0ee2c104014584.txt``.
+Sources: E. Gallo (2022), sections 5.3 (exp, log), 5.7 (powers, slerp, plus/minus), 5.10
+(adjoint), 5.12 and Table 8 (Jacobians) -- ``seeds/002_16dc2a4a14007e59.txt``; R. H. Taylor,
+lecture notes, slides on Rodrigues' formula, the exponential and Cayley representations and on
+renormalizing a rotation matrix -- ``seeds/001_8e0ee2c104014584.txt``.
 
 Numerics. Every formula is ``I + alpha hat(w) + beta hat(w)^2`` (:func:`i_plus_hat`) with
-coefficients that are functions of the angle ``t = |w|``, each a public function named after
-its closed form (:func:`sin_over_t`, :func:`one_minus_cos_over_t2`, :func:`t_minus_sin_over_t3`,
-:func:`inv_t2_minus_cot_half_over_2t`, :func:`tan_half_over_t`). The Rodrigues coefficients come
-from the sine and cosine of the half angle ``t/2`` (no cancellation at any angle) and equal
-their limits below ``TINY_ANGLE``; a coefficient whose closed form cancels near 0 is its Taylor series below
-``SERIES_BELOW`` (its coefficients are public too: ``*_SERIES``, in powers of ``t^2``). ``log``
-takes the angle from ``atan2`` and, when ``cos(theta) < 0``, the axis from the symmetric part
-``R + R^T``, so that it stays accurate up to and at ``theta = pi``.
-
-Speed. The per-element formulas are compiled by numba (:mod:`lielib._compiled`); the public
-functions validate their arguments in Python and call them on the whole batch.
+coefficients of the angle ``t = |w|``, each a public function named after its closed form. The
+Rodrigues coefficients ``sin(t)/t`` and ``(1 - cos t)/t^2`` come from the sine and cosine of the
+half angle ``t/2`` (no cancellation at any angle) and equal their limits below ``TINY_ANGLE``; a
+coefficient whose closed form cancels near 0 is its Taylor series below ``SERIES_BELOW`` (its
+coefficients are public too: ``*_SERIES``, in powers of ``t^2``). ``log`` stays accurate up to
+and at ``theta = pi`` (see :func:`log`). numba compiles the per-element formulas
+(:mod:`lielib._compiled`); the public functions validate in Python and call them on the batch.
 """
 
 import math
@@ -45,7 +41,7 @@ __all__ = [
     "random", "is_rotation", "renormalize",
     "to_axis_angle", "from_axis_angle", "to_cayley", "from_cayley",
     "sin_over_t", "one_minus_cos_over_t2", "t_minus_sin_over_t3",
-    "inv_t2_minus_cot_half_over_2t", "tan_half_over_t", "i_plus_hat",
+    "inv_t2_minus_cot_half_over_2t", "tan_half_over_t", "i_plus_hat", "compose_cayley",
 ]
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for arguments that must be rotations.
@@ -63,8 +59,6 @@ CAYLEY_PI_TOL = 1e-9
 #: (the next terms, t^2/6, t^2/24 and t^2/24, are below half an ulp), so the Rodrigues
 #: coefficients are evaluated at TINY_ANGLE instead of at t, which also removes the 0/0 at t = 0.
 TINY_ANGLE = 1e-8
-
-_I3 = np.eye(3)
 
 # Even Bernoulli numbers B_2, B_4, ..., B_24 (exact), for the cot and tan series.
 _B2N = [Fraction(1, 6), Fraction(-1, 30), Fraction(1, 42), Fraction(-1, 30), Fraction(5, 66),
@@ -85,10 +79,7 @@ TAN_HALF_OVER_T_SERIES = tuple(
     for k in range(12))
 
 
-# ---------------------------------------------------------------------------------------------
-# The coefficients (scalar functions of the angle t >= 0; the batched formulas call them)
-
-
+# -- the coefficients: scalar functions of the angle t >= 0, called by the batched formulas ----
 @formula
 def series(coefficients, t2):
     """``sum_k coefficients[k] t2^k`` by Horner's rule."""
@@ -122,7 +113,8 @@ def one_minus_cos_over_t2(t):
 
 @formula
 def t_minus_sin_over_t3(t):
-    """``(t - sin t) / t^3 = (1 - sin(t)/t) / t^2``; T_MINUS_SIN_OVER_T3_SERIES below SERIES_BELOW."""
+    """``(t - sin t) / t^3 = (1 - sin(t)/t) / t^2``; T_MINUS_SIN_OVER_T3_SERIES below
+    SERIES_BELOW."""
     if t < SERIES_BELOW:
         return series(T_MINUS_SIN_OVER_T3_SERIES, t * t)
     return (1.0 - sin_over_t(t)) / (t * t)
@@ -153,7 +145,8 @@ def dot(u, v):
 
 @formula
 def i_plus_hat(alpha, beta, w, M):
-    """``M = I + alpha hat(w) + beta hat(w)^2``, written out with ``hat(w)^2 = w w^T - |w|^2 I``."""
+    """``M = I + alpha hat(w) + beta hat(w)^2``, written out with
+    ``hat(w)^2 = w w^T - |w|^2 I``."""
     x, y, z = w[0], w[1], w[2]
     M[0, 0] = 1.0 - beta * (y * y + z * z)
     M[0, 1] = beta * x * y - alpha * z
@@ -168,22 +161,18 @@ def i_plus_hat(alpha, beta, w, M):
 
 @formula
 def i_plus_hat_times(alpha, beta, w, v, out):
-    """``out = (I + alpha hat(w) + beta hat(w)^2) v = v + alpha w x v + beta (w (w . v) - |w|^2 v)``."""
+    """``out = (I + alpha hat(w) + beta hat(w)^2) v
+    = v + alpha w x v + beta (w (w . v) - |w|^2 v)``."""
     wv, ww = dot(w, v), dot(w, w)
     out[0] = v[0] + alpha * (w[1] * v[2] - w[2] * v[1]) + beta * (w[0] * wv - ww * v[0])
     out[1] = v[1] + alpha * (w[2] * v[0] - w[0] * v[2]) + beta * (w[1] * wv - ww * v[1])
     out[2] = v[2] + alpha * (w[0] * v[1] - w[1] * v[0]) + beta * (w[2] * wv - ww * v[2])
 
 
-# ---------------------------------------------------------------------------------------------
-# Lie algebra
-
-
+# -- Lie algebra -------------------------------------------------------------------------------
 def hat(w):
-    """Skew-symmetric matrix of ``w``: ``hat(w) v = w x v``. (..., 3) -> (..., 3, 3).
-
-    Gallo (2022), section 5.3, the hat operator; Taylor, "Matrix representation of cross
-    product operator".
+    """Skew-symmetric matrix of ``w``: ``hat(w) v = w x v``. (..., 3) -> (..., 3, 3). Gallo
+    (2022) sec. 5.3, the hat operator; Taylor, "Matrix representation of cross product operator".
     """
     w = _check.array(w, "w", (3,))
     W = np.zeros(w.shape[:-1] + (3, 3))
@@ -212,15 +201,10 @@ def vee(W, tol=None):
                            W[..., 1, 0] - W[..., 0, 1]], axis=-1)
 
 
-# ---------------------------------------------------------------------------------------------
-# Exponential and logarithm
-
-
+# -- exponential and logarithm -----------------------------------------------------------------
 def exp(w):
-    """Rodrigues' formula ``Exp(w) = I + (sin t/t) hat(w) + ((1 - cos t)/t^2) hat(w)^2``, t = |w|.
-
-    Gallo (2022) eq. (237); Taylor, "Exponential representation". (..., 3) -> (..., 3, 3).
-    """
+    """Rodrigues' formula ``Exp(w) = I + (sin t/t) hat(w) + ((1 - cos t)/t^2) hat(w)^2``, t = |w|;
+    Gallo (2022) eq. (237), Taylor, "Exponential representation". (..., 3) -> (..., 3, 3)."""
     w = _check.array(w, "w", (3,))
     return _i_plus_hat(_rodrigues(w), w)
 
@@ -287,32 +271,23 @@ def log_into(R, w):
 
 
 def adjoint(R, tol=ROTATION_TOL):
-    """Adjoint matrix of SO(3): ``Ad_R = R``, since ``R hat(w) R^T = hat(R w)``.
-
-    Gallo (2022) eqs. (300)-(301). ``R`` is validated and returned as a new array.
-    """
+    """Adjoint matrix of SO(3): ``Ad_R = R``, since ``R hat(w) R^T = hat(R w)``; Gallo (2022)
+    eqs. (300)-(301). ``R`` is validated and returned as a new array."""
     return np.array(_check.rotation(R, "R", tol))
 
 
-# ---------------------------------------------------------------------------------------------
-# Jacobians of Exp
-
-
+# -- Jacobians of Exp --------------------------------------------------------------------------
 def jac_right(w):
-    """Right Jacobian ``J_r(w) = I - ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``.
-
-    ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw)``; ``J_r(w) = J_l(-w) = J_l(w)^T``.
-    Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
-    """
+    """Right Jacobian ``J_r(w) = I - ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``:
+    ``Exp(w + dw) ~ Exp(w) Exp(J_r(w) dw)``; ``J_r(w) = J_l(-w) = J_l(w)^T``. Gallo (2022)
+    Table 8. (..., 3) -> (..., 3, 3)."""
     return _jac(_check.array(w, "w", (3,)), -1.0)
 
 
 def jac_left(w):
-    """Left Jacobian ``J_l(w) = I + ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``.
-
-    ``Exp(w + dw) ~ Exp(J_l(w) dw) Exp(w)``; also the ``V`` of the SE(3) exponential.
-    Gallo (2022) Table 8. (..., 3) -> (..., 3, 3).
-    """
+    """Left Jacobian ``J_l(w) = I + ((1 - cos t)/t^2) hat(w) + ((t - sin t)/t^3) hat(w)^2``:
+    ``Exp(w + dw) ~ Exp(J_l(w) dw) Exp(w)``; also the ``V`` of the SE(3) exponential. Gallo
+    (2022) Table 8. (..., 3) -> (..., 3, 3)."""
     return _jac(_check.array(w, "w", (3,)), 1.0)
 
 
@@ -332,10 +307,8 @@ def jac_right_inv(w):
 
 
 def jac_left_inv(w):
-    """Inverse left Jacobian ``J_l^-1(w) = I - hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``.
-
-    Gallo (2022) Table 8 (coefficient rewritten with cot, see :func:`jac_right_inv`).
-    """
+    """Inverse left Jacobian ``J_l^-1(w) = I - hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``;
+    Gallo (2022) Table 8 (coefficient rewritten with cot, see :func:`jac_right_inv`)."""
     return _jac_inv(_check.array(w, "w", (3,)), -1.0)
 
 
@@ -344,23 +317,16 @@ def _jac_inv(w, side, J):
     i_plus_hat(0.5 * side, inv_t2_minus_cot_half_over_2t(math.sqrt(dot(w, w))), w, J)
 
 
-# ---------------------------------------------------------------------------------------------
-# Plus, minus, interpolation
-
-
+# -- plus, minus, interpolation ----------------------------------------------------------------
 def plus(R, w, tol=ROTATION_TOL):
     """Right (local) plus ``R (+) w = R Exp(w)``. Gallo (2022) eq. (280)."""
-    R = _check.rotation(R, "R", tol)
-    return R @ exp(w)
+    return _check.rotation(R, "R", tol) @ exp(w)
 
 
 def minus(X, Y, tol=ROTATION_TOL):
-    """Right (local) minus ``Y (-) X = Log(X^T Y)``, the step at ``X`` that reaches ``Y``.
-
-    ``plus(X, minus(X, Y)) == Y``. Gallo (2022) eq. (284) (there written ``R~ (-) R``).
-    """
-    X = _check.rotation(X, "X", tol)
-    Y = _check.rotation(Y, "Y", tol)
+    """Right (local) minus ``Y (-) X = Log(X^T Y)``, the step at ``X`` that reaches ``Y``:
+    ``plus(X, minus(X, Y)) == Y``. Gallo (2022) eq. (284) (there written ``R~ (-) R``)."""
+    X, Y = _check.rotation(X, "X", tol), _check.rotation(Y, "Y", tol)
     return log(np.swapaxes(X, -1, -2) @ Y, tol=2.0 * tol)
 
 
@@ -372,39 +338,30 @@ def plus_left(R, w, tol=ROTATION_TOL):
 
 def minus_left(X, Y, tol=ROTATION_TOL):
     """Left (global) minus ``Y [-] X = Log(Y X^T)``; ``plus_left(X, minus_left(X, Y)) == Y``.
-
-    Gallo (2022) eq. (286).
-    """
-    X = _check.rotation(X, "X", tol)
-    Y = _check.rotation(Y, "Y", tol)
+    Gallo (2022) eq. (286)."""
+    X, Y = _check.rotation(X, "X", tol), _check.rotation(Y, "Y", tol)
     return log(Y @ np.swapaxes(X, -1, -2), tol=2.0 * tol)
 
 
 def slerp(R0, R1, t, tol=ROTATION_TOL):
-    """Spherical linear interpolation ``R(t) = R0 Exp(t Log(R0^T R1))``.
+    """Spherical linear interpolation ``R(t) = R0 Exp(t Log(R0^T R1))``; Gallo (2022) eq. (279).
 
     Constant angular velocity about a fixed axis, ``R(0) = R0``, ``R(1) = R1``; through the
     shorter arc (``Log`` angle <= pi). ``t`` is a scalar or an array broadcasting against the
-    batch shape of ``R0`` and ``R1``. Gallo (2022) eq. (279).
+    batch shape of ``R0`` and ``R1``.
     """
     R0, R1 = _check.rotation(R0, "R0", tol), _check.rotation(R1, "R1", tol)
     t = _check.array(t, "t", ())
-    w = minus(R0, R1, tol)
-    return R0 @ exp(t[..., None] * w)
+    return R0 @ exp(t[..., None] * minus(R0, R1, tol))
 
 
-# ---------------------------------------------------------------------------------------------
-# Sampling, checking, projecting
-
-
+# -- sampling, checking, projecting ------------------------------------------------------------
 def random(rng=None, size=()):
     """Haar-uniform random rotations of batch shape ``size`` (an int or a tuple).
 
     ``rng`` is a ``numpy.random.Generator``, an int seed or None (``np.random.default_rng(rng)``).
-    A normalized standard Gaussian 4-vector is a uniform unit quaternion, whose rotation matrix
-    is Haar distributed.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    A normalized standard Gaussian 4-vector is a uniform unit quaternion (scalar first,
+    ``(w, x, y, z)``), whose rotation matrix is Haar distributed.
     """
     rng = np.random.default_rng(rng)
     size = (size,) if np.isscalar(size) else tuple(size)
@@ -448,8 +405,7 @@ def renormalize(R, method="svd"):
     if method == "cross":
         ry, rz = R[..., :, 1], R[..., :, 2]
         a = np.cross(ry, rz)
-        b = np.cross(rz, a)
-        cols = [a, b, rz]
+        cols = [a, np.cross(rz, a), rz]
         norms = [np.linalg.norm(v, axis=-1, keepdims=True) for v in cols]
         if any(np.any(nv <= 1e-12 * np.maximum(1.0, np.abs(R).max())) for nv in norms):
             raise ValueError(
@@ -459,16 +415,11 @@ def renormalize(R, method="svd"):
     raise ValueError(f"method must be 'svd' or 'cross', got {method!r}")
 
 
-# ---------------------------------------------------------------------------------------------
-# Other parameterizations
-
-
+# -- other parameterizations -------------------------------------------------------------------
 def to_axis_angle(R, tol=ROTATION_TOL):
-    """Unit axis (..., 3) and angle (...) in ``[0, pi]`` with ``R = Rot(axis, angle)``.
-
-    From :func:`log`. At angle 0 the axis is undefined; ``(1, 0, 0)`` is returned. At angle pi
-    the sign of the axis follows :func:`log`.
-    """
+    """Unit axis (..., 3) and angle (...) in ``[0, pi]`` with ``R = Rot(axis, angle)``, from
+    :func:`log`. At angle 0 the axis is undefined; ``(1, 0, 0)`` is returned. At angle pi the
+    sign of the axis follows :func:`log`."""
     w = log(R, tol)
     angle = np.linalg.norm(w, axis=-1)
     zero = angle == 0.0
@@ -478,11 +429,9 @@ def to_axis_angle(R, tol=ROTATION_TOL):
 
 
 def from_axis_angle(axis, angle, tol=1e-6):
-    """``Rot(axis, angle) = cos(a) I + sin(a) hat(n) + (1 - cos a) n n^T``.
-
-    Taylor's notes, "Rodrigues' Formula (1840)" (seed lines 373-385); ``axis`` (..., 3) must be
-    unit within ``tol``, ``angle`` (...) broadcasts against it.
-    """
+    """``Rot(axis, angle) = cos(a) I + sin(a) hat(n) + (1 - cos a) n n^T``; Taylor's notes,
+    "Rodrigues' Formula (1840)" (seed lines 373-385). ``axis`` (..., 3) must be unit within
+    ``tol``, ``angle`` (...) broadcasts against it."""
     axis = _check.unit(axis, "axis", 3, tol)
     angle = _check.array(angle, "angle", ())
     return exp(axis * angle[..., None])
@@ -514,32 +463,22 @@ def _cayley(w, c):
 
 def from_cayley(c):
     """Rotation of the Cayley vector c: ``R = (I + hat c)(I - hat c)^-1``
-    ``= ((1 - c.c) I + 2 c c^T + 2 hat(c)) / (1 + c.c)``.
-
-    Taylor's notes, "Cayley Transform Representation" (seed lines 415-435). (..., 3) -> (..., 3, 3).
-    """
+    ``= ((1 - c.c) I + 2 c c^T + 2 hat(c)) / (1 + c.c)``; Taylor's notes, "Cayley Transform
+    Representation" (seed lines 415-435). (..., 3) -> (..., 3, 3)."""
     c = _check.array(c, "c", (3,))
     cc = np.sum(c * c, axis=-1)[..., None, None]
     outer = c[..., :, None] * c[..., None, :]
-    return ((1.0 - cc) * _I3 + 2.0 * outer + 2.0 * hat(c)) / (1.0 + cc)
-
-
-# ---------------------------------------------------------------------------------------------
-# Composition in Cayley (Gibbs / Rodrigues) parameters (appended for Part I; plain numpy)
-
-
-__all__ += ["compose_cayley"]
+    return ((1.0 - cc) * np.eye(3) + 2.0 * outer + 2.0 * hat(c)) / (1.0 + cc)
 
 
 def compose_cayley(c1, c2):
     """Cayley vector of ``from_cayley(c1) @ from_cayley(c2)``:
     ``c = (c1 + c2 + c1 x c2) / (1 - c1 . c2)``.
 
-    With ``c = tan(theta/2) n`` this is the quaternion product divided by its scalar part
-    (Rodrigues' composition of rotations). The product is a half turn, and ``c`` infinite,
-    when ``c1 . c2 = 1``: raises ``ValueError`` there. (..., 3), (..., 3) -> (..., 3).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    With ``c = tan(theta/2) n`` this is the product of the quaternions ``(1, c1)``, ``(1, c2)``
+    (scalar first) divided by its scalar part (Rodrigues' composition of rotations). The
+    product is a half turn, and ``c`` infinite, when ``c1 . c2 = 1``: raises ``ValueError``
+    there. (..., 3), (..., 3) -> (..., 3).
     """
     c1 = _check.array(c1, "c1", (3,))
     c2 = _check.array(c2, "c2", (3,))
@@ -554,10 +493,7 @@ def compose_cayley(c1, c2):
     return (c1 + c2 + np.cross(c1, c2)) / den[..., None]
 
 
-# ---------------------------------------------------------------------------------------------
-# Powers, angular velocity, Baker-Campbell-Hausdorff (Part II, chapter "The rotation group")
-
-
+# -- powers, angular velocity, Baker-Campbell-Hausdorff (Part II, "The rotation group") --------
 def power(R, t, tol=ROTATION_TOL):
     """``R^t = Exp(t Log(R))`` for any real ``t`` (negative too): the rotation about the axis of
     ``R`` by ``t`` times its angle in ``[0, pi]``.
@@ -573,23 +509,17 @@ def power(R, t, tol=ROTATION_TOL):
 
 def space_angular_velocity(R, R_dot, tol=ROTATION_TOL):
     """Space (global) angular velocity ``omega^N = vee(R_dot R^T)``; Gallo (2022) eq. (229).
-
     ``R`` (..., 3, 3) a rotation, ``R_dot`` (..., 3, 3) its time derivative; the product is
-    skew-symmetric for a true derivative, and ``vee`` reads its skew part. -> (..., 3).
-    """
+    skew-symmetric for a true derivative, and ``vee`` reads its skew part. -> (..., 3)."""
     R = _check.rotation(R, "R", tol)
-    R_dot = _check.array(R_dot, "R_dot", (3, 3))
-    return vee(R_dot @ np.swapaxes(R, -1, -2))
+    return vee(_check.array(R_dot, "R_dot", (3, 3)) @ np.swapaxes(R, -1, -2))
 
 
 def body_angular_velocity(R, R_dot, tol=ROTATION_TOL):
     """Body (local) angular velocity ``omega^B = vee(R^T R_dot)``; Gallo (2022) eq. (230).
-
-    ``omega^N = R omega^B`` (eq. 301: the adjoint of SO(3) is R). -> (..., 3).
-    """
+    ``omega^N = R omega^B`` (eq. 301: the adjoint of SO(3) is R). -> (..., 3)."""
     R = _check.rotation(R, "R", tol)
-    R_dot = _check.array(R_dot, "R_dot", (3, 3))
-    return vee(np.swapaxes(R, -1, -2) @ R_dot)
+    return vee(np.swapaxes(R, -1, -2) @ _check.array(R_dot, "R_dot", (3, 3)))
 
 
 def bch(a, b, order=3):
@@ -604,13 +534,16 @@ def bch(a, b, order=3):
     Sources: Barfoot and Furgale (2014), Sola et al. (2018); Gallo (2022) uses it implicitly in
     the Jacobians of §5.12.
     """
-    a = _check.array(a, "a", (3,))
-    b = _check.array(b, "b", (3,))
+    return bch_series(_check.array(a, "a", (3,)), _check.array(b, "b", (3,)), order, np.cross)
+
+
+def bch_series(a, b, order, bracket):
+    """The BCH series of :func:`bch` in the Lie algebra whose bracket is ``bracket(x, y)``."""
     if order not in (1, 2, 3):
         raise ValueError(f"bch: order must be 1, 2 or 3, got {order!r}")
     z = a + b
     if order >= 2:
-        z = z + 0.5 * np.cross(a, b)
+        z = z + 0.5 * bracket(a, b)
     if order >= 3:
-        z = z + (np.cross(a, np.cross(a, b)) + np.cross(b, np.cross(b, a))) / 12.0
+        z = z + (bracket(a, bracket(a, b)) + bracket(b, bracket(b, a))) / 12.0
     return z
