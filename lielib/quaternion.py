@@ -24,6 +24,7 @@ __all__ = [
     "multiply", "conjugate", "norm", "normalize", "inverse", "canonical",
     "to_matrix", "from_matrix", "exp", "log", "rotate", "left_matrix", "right_matrix",
     "from_scalar_last", "to_scalar_last", "from_axis_angle", "hamilton",
+    "derivative", "angular_velocity", "slerp",
 ]
 
 
@@ -46,13 +47,9 @@ def hamilton(p, q):
 
 
 def multiply(p, q):
-    """Hamilton product ``p q`` (Gallo 2022, Eq. 245).
-
+    """Hamilton product ``p q`` of (w, x, y, z) quaternions (Gallo 2022, Eq. 245):
     ``(p q)_w = p_w q_w - p_v . q_v``, ``(p q)_v = p_w q_v + q_w p_v + p_v x q_v``;
-    ``i j = k``, ``j k = i``, ``k i = j``, ``i^2 = j^2 = k^2 = ijk = -1``.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    ``i j = k``, ``j k = i``, ``k i = j``, ``i^2 = j^2 = k^2 = ijk = -1``."""
     return _multiply(_check.array(p, "p", (4,)), _check.array(q, "q", (4,)))
 
 
@@ -62,27 +59,20 @@ def _multiply(p, q, pq):
 
 
 def conjugate(q):
-    """Conjugate ``q* = (w, -x, -y, -z)``; ``(p q)* = q* p*`` (Gallo 2022, Sec. 5.4.2).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Conjugate ``q* = (w, -x, -y, -z)`` of ``q = (w, x, y, z)``; ``(p q)* = q* p*`` (Gallo
+    2022, Sec. 5.4.2)."""
     q = _check.array(q, "q", (4,))
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def norm(q):
-    """Norm ``|q| = sqrt(w^2 + x^2 + y^2 + z^2)``, i.e. ``q q* = |q|^2``; shape ``(...)``.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Norm ``|q| = sqrt(w^2 + x^2 + y^2 + z^2)`` of ``q = (w, x, y, z)``, i.e. ``q q* = |q|^2``;
+    shape ``(...)``."""
     return np.linalg.norm(_check.array(q, "q", (4,)), axis=-1)
 
 
 def normalize(q):
-    """``q / |q|`` for nonzero ``q``.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """``q / |q|`` for nonzero ``q = (w, x, y, z)``."""
     q = _check.array(q, "q", (4,))
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n == 0.0):
@@ -91,10 +81,8 @@ def normalize(q):
 
 
 def inverse(q):
-    """Inverse of any nonzero quaternion, ``q^-1 = q* / |q|^2`` (Gallo 2022, Sec. 5.4.2).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Inverse of any nonzero quaternion ``q = (w, x, y, z)``, ``q^-1 = q* / |q|^2`` (Gallo
+    2022, Sec. 5.4.2)."""
     q = _check.array(q, "q", (4,))
     n2 = np.sum(q * q, axis=-1, keepdims=True)
     if np.any(n2 == 0.0):
@@ -103,12 +91,9 @@ def inverse(q):
 
 
 def canonical(q):
-    """The sign of ``q`` with ``w > 0``; when ``w == 0``, the first nonzero of x, y, z is > 0.
-
-    ``q`` and ``-q`` are the same rotation; this picks one, as scipy's ``as_quat(canonical=True)``.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """The sign of ``q = (w, x, y, z)`` with ``w > 0``; when ``w == 0``, the first nonzero of
+    x, y, z is > 0. ``q`` and ``-q`` are the same rotation; this picks one, as scipy's
+    ``as_quat(canonical=True)``."""
     q = _check.array(q, "q", (4,))
     nonzero = q != 0.0
     first = np.argmax(nonzero, axis=-1)[..., None]  # index of the first nonzero component
@@ -117,14 +102,10 @@ def canonical(q):
 
 
 def to_matrix(q):
-    """Rotation matrix of a unit quaternion, ``R v = q v q*`` (Gallo 2022, Eq. 250).
-
-    ``R = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]_x`` with ``u = (x, y, z)``, written with
+    """Rotation matrix of a unit quaternion ``q = (w, x, y, z)``, ``R v = q v q*`` (Gallo 2022,
+    Eq. 250): ``R = (w^2 - |u|^2) I + 2 u u^T + 2 w [u]_x`` with ``u = (x, y, z)``, written with
     ``w^2 + |u|^2 = |q|^2`` as ``I + (2 / |q|^2) (w [u]_x + [u]_x^2)``, which keeps the matrix
-    orthonormal to rounding for a quaternion that is unit only to 1e-6 (read from a file).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    orthonormal to rounding for a quaternion that is unit only to 1e-6 (read from a file)."""
     return _to_matrix(_check.unit(q, "q", 4))
 
 
@@ -135,15 +116,13 @@ def _to_matrix(q, R):
 
 
 def from_matrix(R):
-    """Unit quaternion of a rotation matrix by Shepperd's method, canonical sign (see
-    :func:`canonical`).
+    """Unit quaternion ``(w, x, y, z)`` of a rotation matrix by Shepperd's method, canonical
+    sign (see :func:`canonical`).
 
     From ``4 w^2 = 1 + tr R`` and ``4 x^2 = 1 + 2 R_00 - tr R`` (same for y, z) take the largest
     of the four, then the others from the off-diagonal sums and differences, e.g.
     ``4 w x = R_21 - R_12``, ``4 x y = R_01 + R_10`` (Shepperd 1978, J. Guid. Control 1(3)).
     Dividing by the largest component keeps the result accurate near angle pi, where w -> 0.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _from_matrix(_check.rotation(R, "R"))
 
@@ -177,14 +156,10 @@ def _from_matrix(R, q):
 
 
 def exp(v):
-    """Quaternion exponential of the pure quaternion ``(0, v)``: ``(cos|v|, (sin|v|/|v|) v)``.
-
-    ``v`` has shape ``(..., 3)``; the result rotates by the angle ``2|v|`` about ``v/|v|``
-    (Gallo 2022, Eqs. 249, 264). ``exp(r / 2)`` is the quaternion of the rotation vector ``r``.
-    ``sin|v|/|v|`` is :func:`lielib.so3.sin_over_t`, accurate at and near 0.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Quaternion exponential of the pure quaternion ``(0, v)``: ``(cos|v|, (sin|v|/|v|) v)``,
+    scalar first. ``v`` has shape ``(..., 3)``; the result rotates by the angle ``2|v|`` about
+    ``v/|v|`` (Gallo 2022, Eqs. 249, 264). ``exp(r / 2)`` is the quaternion of the rotation
+    vector ``r``. ``sin|v|/|v|`` is :func:`lielib.so3.sin_over_t`, accurate at and near 0."""
     return _exp(_check.array(v, "v", (3,)))
 
 
@@ -196,7 +171,7 @@ def _exp(v, q):
 
 
 def log(q):
-    """Logarithm of a unit quaternion: ``v`` with ``exp(v) == q``, ``|v| = atan2(|q_v|, w)``.
+    """Logarithm of a unit quaternion ``q = (w, x, y, z)``: ``v`` with ``exp(v) == q``.
 
     ``v = (atan2(|q_v|, w) / |q_v|) q_v``, so ``|v|`` lies in [0, pi] and ``2 v`` is the rotation
     vector (Gallo 2022, Eqs. 265-266, with atan2 so that w < 0 maps to ``|v| > pi/2``). atan2 is
@@ -204,8 +179,6 @@ def log(q):
     its limit ``1 / w``. Apply ``canonical`` first for a rotation angle ``2|v| <= pi``. For
     ``q = -1`` the direction is undefined; ``(pi, 0, 0)`` is returned. ``q`` is divided by its
     norm first (it must be unit within 1e-6).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     return _log(_check.unit(q, "q", 4))
 
@@ -225,14 +198,10 @@ def _log(q, v):
 
 
 def rotate(q, v):
-    """Rotate ``v`` (..., 3) by the unit quaternion ``q``: the vector part of ``q (0, v) q*``.
-
-    Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022, Eq. 250), i.e.
-    ``(I + 2 w [u]_x + 2 [u]_x^2) v``; the factor 2 is ``2 / |q|^2``, which makes ``q`` unit to
-    rounding.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Rotate ``v`` (..., 3) by the unit quaternion ``q = (w, x, y, z)``: the vector part of
+    ``q (0, v) q*``. Expanded: ``v + 2 w (u x v) + 2 u x (u x v)`` with ``u = q_v`` (Gallo 2022,
+    Eq. 250), i.e. ``(I + 2 w [u]_x + 2 [u]_x^2) v``; the factor 2 is ``2 / |q|^2``, which
+    makes ``q`` unit to rounding."""
     return _rotate(_check.unit(q, "q", 4), _check.array(v, "v", (3,)))
 
 
@@ -243,21 +212,16 @@ def _rotate(q, v, out):
 
 
 def left_matrix(q):
-    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` (Gallo 2022, Eq. 246): its
-    column j is ``q e_j``, the product with the j-th unit quaternion. (..., 4) -> (..., 4, 4).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """4x4 ``[q]_L`` with ``multiply(q, p) == left_matrix(q) @ p`` for (w, x, y, z) quaternions
+    (Gallo 2022, Eq. 246): its column j is ``q e_j``, the product with the j-th unit quaternion.
+    (..., 4) -> (..., 4, 4)."""
     q = _check.array(q, "q", (4,))
     return np.swapaxes(multiply(q[..., None, :], np.eye(4)), -1, -2)
 
 
 def right_matrix(q):
-    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` (Gallo 2022, Eq. 246): its
-    column j is ``e_j q``. (..., 4) -> (..., 4, 4).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """4x4 ``[q]_R`` with ``multiply(p, q) == right_matrix(q) @ p`` for (w, x, y, z) quaternions
+    (Gallo 2022, Eq. 246): its column j is ``e_j q``. (..., 4) -> (..., 4, 4)."""
     q = _check.array(q, "q", (4,))
     return np.swapaxes(multiply(np.eye(4), q[..., None, :]), -1, -2)
 
@@ -273,29 +237,18 @@ def to_scalar_last(q):
 
 
 def from_axis_angle(axis, angle):
-    """Unit quaternion ``(cos(angle/2), sin(angle/2) axis)`` of a rotation about a unit axis.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
+    """Unit quaternion ``(cos(angle/2), sin(angle/2) axis)`` (scalar first) of a rotation about a
+    unit axis."""
     return exp(0.5 * _check.array(angle, "angle", ())[..., None] * _check.unit(axis, "axis", 3))
 
 
-# ---------------------------------------------------------------------------------------------
-# Kinematics and interpolation (appended for Part I; plain numpy)
-
-__all__ += ["derivative", "angular_velocity", "slerp"]
-_FRAMES = ("body", "space")
-
-
+# -- kinematics and interpolation --------------------------------------------------------------
 def derivative(q, omega, frame="body"):
-    """Time derivative of the unit quaternion ``q`` turning at the angular velocity ``omega``.
-
-    ``frame="body"``: ``dq/dt = 1/2 q (0, omega_B)``; ``frame="space"``:
-    ``dq/dt = 1/2 (0, omega_N) q`` (Gallo 2022, eq. (269)). (..., 4), (..., 3) -> (..., 4).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
-    if frame not in _FRAMES:
+    """Time derivative of the unit quaternion ``q = (w, x, y, z)`` turning at the angular
+    velocity ``omega``: ``dq/dt = 1/2 q (0, omega_B)`` (``frame="body"``) or
+    ``dq/dt = 1/2 (0, omega_N) q`` (``frame="space"``); Gallo (2022), eq. (269).
+    (..., 4), (..., 3) -> (..., 4)."""
+    if frame not in ("body", "space"):
         raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
     q = _unit(q)
     w = _check.array(omega, "omega", (3,))
@@ -304,15 +257,11 @@ def derivative(q, omega, frame="body"):
 
 
 def angular_velocity(q, qdot, frame="body"):
-    """The angular velocity of ``q`` moving at ``qdot``: ``omega_B = 2 q* qdot`` (body) or
-    ``omega_N = 2 qdot q*`` (space), vector parts (Gallo 2022, eqs. (267)-(268)).
-
+    """The angular velocity of ``q = (w, x, y, z)`` moving at ``qdot``: ``omega_B = 2 q* qdot``
+    (body) or ``omega_N = 2 qdot q*`` (space), vector parts (Gallo 2022, eqs. (267)-(268)).
     ``qdot`` must be tangent to the unit sphere at ``q`` (``q . qdot = 0``), or the scalar
-    part, which is dropped, would not be 0. (..., 4), (..., 4) -> (..., 3).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
-    """
-    if frame not in _FRAMES:
+    part, which is dropped, would not be 0. (..., 4), (..., 4) -> (..., 3)."""
+    if frame not in ("body", "space"):
         raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
     q = _unit(q)
     qdot = _check.array(qdot, "qdot", (4,))
@@ -325,18 +274,16 @@ def angular_velocity(q, qdot, frame="body"):
 
 
 def slerp(q0, q1, t, shortest=True):
-    """Spherical linear interpolation ``q(t) = q0 (q0* q1)^t = q0 exp(t log(q0* q1))``.
+    """Spherical linear interpolation ``q(t) = q0 (q0* q1)^t = q0 exp(t log(q0* q1))`` of
+    (w, x, y, z) quaternions; Gallo (2022) eqs. (277)-(278).
 
-    Gallo (2022) eqs. (277)-(278). ``q1`` and ``-q1`` are the same rotation; with ``shortest``
-    (the default) ``-q1`` is used when ``q0 . q1 < 0``, so that the path turns by the smaller
-    angle (at most pi); with ``shortest=False`` the given sign is kept and the path may turn the
-    long way round (up to 2 pi). ``t`` broadcasts against the batch shape. -> (..., 4).
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
+    ``q1`` and ``-q1`` are the same rotation; with ``shortest`` (the default) ``-q1`` is used
+    when ``q0 . q1 < 0``, so that the path turns by the smaller angle (at most pi); with
+    ``shortest=False`` the given sign is kept and the path may turn the long way round (up to
+    2 pi). ``t`` broadcasts against the batch shape. -> (..., 4).
     """
     q0, q1 = _unit(q0, "q0"), _unit(q1, "q1")
     t = _check.array(t, "t", ())
     if shortest:
         q1 = np.where((np.sum(q0 * q1, axis=-1) < 0.0)[..., None], -q1, q1)
-    v = log(multiply(conjugate(q0), q1))
-    return multiply(q0, exp(t[..., None] * v))
+    return multiply(q0, exp(t[..., None] * log(multiply(conjugate(q0), q1))))
