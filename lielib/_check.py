@@ -37,14 +37,10 @@ def array(x, name, trailing):
     return a
 
 
-# ---------------------------------------------------------------------------------------------
-# Rotations and poses
-
-
+# -- rotations and poses -----------------------------------------------------------------------
 @formula
 def rotation_defects(R, out):
-    """``out[0] = max |R^T R - I|``, ``out[1] = det R`` (the triple product ``c0 . (c1 x c2)``
-    of the columns)."""
+    """``out[0] = max |R^T R - I|``, ``out[1] = det R = c0 . (c1 x c2)`` (columns c_i)."""
     err = 0.0
     for i in range(3):
         for j in range(3):
@@ -103,12 +99,7 @@ def pose(T, name="T", tol=1e-6):
     return T
 
 
-
-
-# ---------------------------------------------------------------------------------------------
-# Unit vectors and covariances
-
-
+# -- unit vectors and covariances --------------------------------------------------------------
 def unit(q, name, n, tol=1e-6):
     """``q`` as a (..., n) array of unit vectors (unit quaternions when n == 4)."""
     q = np.asarray(q, dtype=np.float64)

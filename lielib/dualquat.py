@@ -11,7 +11,9 @@ Conventions:
   (352)-(353)); dq and -dq are the same pose. Functions that read a pose off a dual quaternion
   require it unit within ``tol`` and raise ``ValueError`` otherwise;
 * tangent space (:func:`log`): the pure dual quaternion ``(0, phi/2, 0, rho/2)``, half the twist
-  xi = (rho, phi) of :mod:`lielib.se3` (translation first), Gallo eqs. (375)-(377);
+  xi = (rho, phi) of :mod:`lielib.se3` (translation first), Gallo eqs. (375)-(377), since
+  ``from_matrix`` is a homomorphism whose derivative at the identity maps (rho, phi) to
+  (phi + eps rho) / 2: ``from_matrix(se3.exp(xi)) == exp((0, phi/2, 0, rho/2))`` up to sign;
 * screws (:func:`to_screw`): unit axis direction ``l``, moment ``m = p x l`` for any point p on
   the axis (Plücker coordinates), angle ``theta`` about and translation ``d`` along the axis;
   dual angle theta + eps d, dual axis l + eps m (Yu et al. eqs. (1)-(3)).
@@ -47,7 +49,6 @@ def _join(qr, qd):
 
 
 def _pure(v):
-    """(..., 3) -> (..., 4) pure quaternion (0, v)."""
     return np.concatenate([np.zeros(np.shape(v)[:-1] + (1,)), v], axis=-1)
 
 
@@ -110,10 +111,8 @@ def to_matrix(dq, tol=1e-6):
 # -- algebra -----------------------------------------------------------------------------------
 def multiply(a, b):
     """Product ``(ar + eps ad)(br + eps bd) = ar br + eps (ar bd + ad br)``; Gallo eq. (347).
-
-    For poses it is composition, ``multiply(from_matrix(A), from_matrix(B)) = from_matrix(A @
-    B)`` up to sign (Gallo eq. (366)). Any dual quaternions, unit or not. (..., 8) -> (..., 8).
-    """
+    For poses it is composition, ``multiply(from_matrix(A), from_matrix(B)) = from_matrix(A @ B)``
+    up to sign (Gallo eq. (366)). Any dual quaternions, unit or not. (..., 8) -> (..., 8)."""
     return _multiply(_check.array(a, "a", (8,)), _check.array(b, "b", (8,)))
 
 
@@ -144,11 +143,9 @@ def conjugate_both(dq):
 
 
 def norm(dq):
-    """Dual-number norm ``|dq| = sqrt(dq dq*) = |qr| + eps (qr . qd)/|qr|``, a :class:`Dual`.
-
+    """Dual-number norm ``|dq| = sqrt(dq dq*) = |qr| + eps (qr . qd)/|qr|``, a :class:`Dual`;
     Yu et al. eq. (4): ``|Q|^2 = |qr|^2 + 2 eps qr . qd``; Gallo sec. 6.5.3. A unit dual
-    quaternion has norm 1 + 0 eps. Needs qr != 0. (..., 8) -> Dual (...).
-    """
+    quaternion has norm 1 + 0 eps. Needs qr != 0. (..., 8) -> Dual (...)."""
     dq = _check.array(dq, "dq", (8,))
     qr, qd = dq[..., :4], dq[..., 4:]
     n = np.linalg.norm(qr, axis=-1)
@@ -168,18 +165,13 @@ def normalize(dq):
 
 def act(dq, p, tol=1e-6):
     """Move points: ``dq (1 + eps p) dq^bullet = 1 + eps (R p + t)``; Gallo eqs. (357)-(358).
-
-    ``dq`` (..., 8) unit (real part first), ``p`` (..., 3); leading dimensions broadcast.
-    """
+    ``dq`` (..., 8) unit (real part first), ``p`` (..., 3); leading dimensions broadcast."""
     dq = _unit(dq, "dq", tol)
     point = _join(np.eye(1, 4)[0], _pure(_check.array(p, "p", (3,))))
     return multiply(multiply(dq, point), conjugate_both(dq))[..., 5:]
 
 
 # -- exponential and logarithm -------------------------------------------------------------------
-# from_matrix(se3.exp(xi)) == exp((0, phi/2, 0, rho/2)) up to sign, and log inverts it: the
-# dual-quaternion tangent vector is the "half twist" (Gallo eqs. (375)-(377)), since from_matrix
-# is a homomorphism whose derivative at the identity maps (rho, phi) to (phi + eps rho) / 2.
 def exp(v):
     """Exponential; of a pure dual quaternion ``w_hat = (0, w) + eps (0, u)`` it is unit:
 
@@ -242,11 +234,9 @@ def power(dq, t, tol=1e-6):
 
 
 def sclerp(dq0, dq1, t, tol=1e-6):
-    """Screw linear interpolation ``dq0 (dq0* dq1)^t``; Gallo eq. (408).
-
-    Constant screw velocity from dq0 (t = 0) to dq1 (t = 1, up to sign), the short way (log
-    takes the relative angle in [0, pi]). (..., 8), real part first.
-    """
+    """Screw linear interpolation ``dq0 (dq0* dq1)^t``; Gallo eq. (408). Constant screw
+    velocity from dq0 (t = 0) to dq1 (t = 1, up to sign), the short way (log takes the relative
+    angle in [0, pi]). (..., 8), real part first."""
     dq0, dq1 = _unit(dq0, "dq0", tol), _unit(dq1, "dq1", tol)
     return multiply(dq0, power(multiply(conjugate_quaternion(dq0), dq1), t, tol))
 
@@ -339,12 +329,10 @@ def from_dual_rodrigues(r, r0):
 
 # -- lines, blending (Part II, chapter "Dual numbers and dual quaternions") ---------------------
 def act_line(dq, l, m, tol=1e-6):
-    """Move the line of Plücker coordinates (l, m), m = p x l: ``dq (l + eps m) dq*``.
-
-    The line as the pure dual quaternion (0, l) + eps (0, m) is moved by the quaternion
-    conjugate (not the one for points): ``l' = R l``, ``m' = R m + t x (R l)``. Returns (l', m').
-    ``dq`` (..., 8) unit, real part first; ``l``, ``m`` (..., 3).
-    """
+    """Move the line of Plücker coordinates (l, m), m = p x l: ``dq (l + eps m) dq*``. The line
+    as the pure dual quaternion (0, l) + eps (0, m) is moved by the quaternion conjugate (not the
+    one for points): ``l' = R l``, ``m' = R m + t x (R l)``. Returns (l', m'). ``dq`` (..., 8)
+    unit, real part first; ``l``, ``m`` (..., 3)."""
     dq = _unit(dq, "dq", tol)
     line = _join(_pure(_check.array(l, "l", (3,))), _pure(_check.array(m, "m", (3,))))
     out = multiply(multiply(dq, line), conjugate_quaternion(dq))

@@ -21,7 +21,7 @@ import numpy as np
 
 from lielib import _check, quaternion
 
-__all__ = ["GimbalLockWarning", "elementary_matrix", "to_matrix", "from_matrix"]
+__all__ = ["GimbalLockWarning", "elementary_matrix", "to_matrix", "from_matrix", "rate_jacobian"]
 
 
 class GimbalLockWarning(UserWarning):
@@ -46,12 +46,10 @@ def _parse(seq):
 
 
 def elementary_matrix(axis, angle):
-    """Rotation by ``angle`` about coordinate axis 0, 1 or 2 (x, y, z), right handed.
-
+    """Rotation by ``angle`` about coordinate axis 0, 1 or 2 (x, y, z), right handed:
     ``R_x = [[1, 0, 0], [0, c, -s], [0, s, c]]``, ``R_y = [[c, 0, s], [0, 1, 0], [-s, 0, c]]``,
     ``R_z = [[c, -s, 0], [s, c, 0], [0, 0, 1]]`` (Taylor, "Canonical 3D Rotation Matrices";
-    Gallo 2022, Eq. 270).
-    """
+    Gallo 2022, Eq. 270)."""
     if axis not in (0, 1, 2):
         raise ValueError(f"axis must be 0, 1 or 2 (x, y, z), got {axis!r}")
     angle = _check.array(angle, "angle", ())
@@ -67,11 +65,9 @@ def elementary_matrix(axis, angle):
 
 
 def to_matrix(angles, seq, degrees=False):
-    """Rotation matrix of Euler ``angles`` (..., 3) about the axes of ``seq``.
-
-    Extrinsic ``'abc'``: ``R = R_c(t3) R_b(t2) R_a(t1)``; intrinsic ``'ABC'``:
-    ``R = R_A(t1) R_B(t2) R_C(t3)`` (Gallo 2022, Sec. 5.6).
-    """
+    """Rotation matrix of Euler ``angles`` (..., 3) about the axes of ``seq``: extrinsic
+    ``'abc'``: ``R = R_c(t3) R_b(t2) R_a(t1)``; intrinsic ``'ABC'``:
+    ``R = R_A(t1) R_B(t2) R_C(t3)`` (Gallo 2022, Sec. 5.6)."""
     axes, intrinsic = _parse(seq)
     t = _check.array(angles, "angles", (3,))
     if degrees:
@@ -83,11 +79,12 @@ def to_matrix(angles, seq, degrees=False):
 def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12):
     """Euler angles (..., 3) of the rotation matrices ``R`` for the axis sequence ``seq``.
 
-    Through the unit quaternion (Shepperd's method), then the direct method of Bernardes and
-    Viollet (2022, PLoS ONE 17(11) e0276302), the one scipy's ``as_euler`` uses: the middle
-    angle is ``2 atan2(|(c, d)|, |(a, b)|)``, the outer ones ``atan2(b, a) -+ atan2(d, c)``, with
-    ``a, b, c, d`` a signed permutation of the quaternion. Every step is an atan2 of well
-    conditioned arguments, so ``to_matrix(from_matrix(R))`` reproduces ``R`` to rounding.
+    Through the unit quaternion ``(w, x, y, z)`` (Shepperd's method), then the direct method of
+    Bernardes and Viollet (2022, PLoS ONE 17(11) e0276302), the one scipy's ``as_euler`` uses:
+    the middle angle is ``2 atan2(|(c, d)|, |(a, b)|)``, the outer ones
+    ``atan2(b, a) -+ atan2(d, c)``, with ``a, b, c, d`` a signed permutation of the quaternion.
+    Every step is an atan2 of well conditioned arguments, so ``to_matrix(from_matrix(R))``
+    reproduces ``R`` to rounding.
 
     Gimbal lock: when the middle angle is within ``gimbal_tol`` (radians) of 0 or pi (proper
     Euler) or of -+pi/2 (Tait-Bryan), only the sum or difference of the outer angles is defined.
@@ -95,8 +92,6 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
     ``return_gimbal=True`` no warning is issued and a bool array marking those elements is
     returned as well, ``(angles, gimbal)``. scipy's tolerance is 1e-7; zeroing the third angle
     moves the rotation by up to about ``2 * gimbal_tol``, so the default keeps it at ~1e-12.
-
-    Quaternions are Hamilton's, scalar first ``(w, x, y, z)``.
     """
     axes, intrinsic = _parse(seq)
     q = quaternion.from_matrix(R)
@@ -148,13 +143,6 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
     return angles
 
 
-# ---------------------------------------------------------------------------------------------
-# Angle rates (appended for Part I; plain numpy)
-
-__all__ += ["rate_jacobian"]
-_FRAMES = ("body", "space")
-
-
 def rate_jacobian(angles, seq, frame="body"):
     """Euler-rate Jacobian ``E(angles)``: the angular velocity is ``omega = E d(angles)/dt``.
 
@@ -172,16 +160,14 @@ def rate_jacobian(angles, seq, frame="body"):
     velocities. (..., 3) -> (..., 3, 3), radians.
     """
     axes, intrinsic = _parse(seq)
-    if frame not in _FRAMES:
+    if frame not in ("body", "space"):
         raise ValueError(f"frame must be 'body' or 'space', got {frame!r}")
     t = _check.array(angles, "angles", (3,))
     order = (0, 1, 2) if intrinsic else (2, 1, 0)      # the angle of the k-th factor
-    P = [elementary_matrix(axes[i], t[..., i]) for i in order]
-    a = [np.eye(3)[axes[i]] for i in order]
+    P1, P2, P3 = (elementary_matrix(axes[i], t[..., i]) for i in order)
+    a1, a2, a3 = (np.eye(3)[axes[i]] for i in order)
     if frame == "space":
-        P1 = P[0]
-        cols = [np.broadcast_to(a[0], t.shape), P1 @ a[1], (P1 @ P[1]) @ a[2]]
+        cols = [np.broadcast_to(a1, t.shape), P1 @ a2, (P1 @ P2) @ a3]
     else:
-        P23 = P[1] @ P[2]
-        cols = [a[0] @ P23, a[1] @ P[2], np.broadcast_to(a[2], t.shape)]  # a^T P = (P^T a)^T
+        cols = [a1 @ (P2 @ P3), a2 @ P3, np.broadcast_to(a3, t.shape)]  # a^T P = (P^T a)^T
     return np.stack(cols if intrinsic else cols[::-1], axis=-1)    # in the order of angles
