@@ -104,9 +104,10 @@ def unit(q, name, n, tol=1e-6):
     """``q`` as a (..., n) array of unit vectors (unit quaternions when n == 4)."""
     q = np.asarray(q, dtype=np.float64)
     if _fits(q, (n,)) and q.size:
-        # Fast test on the squared norms (see unit_bounds); NaN and inf fail it.
+        # Fast test on the squared norms: |norm - 1| <= tol iff (1 - tol)^2 <= norm^2 <=
+        # (1 + tol)^2; NaN and inf fail it.
         n2 = np.einsum("...i,...i->...", q, q)
-        lo, hi = unit_bounds(tol)
+        lo, hi = (1.0 - tol) ** 2, (1.0 + tol) ** 2
         if bool(n2.min() >= lo) and bool(n2.max() <= hi):
             return q
     q = array(q, name, (n,))
@@ -117,11 +118,6 @@ def unit(q, name, n, tol=1e-6):
             f"tol {tol:g}; shape {q.shape}); normalize it first"
         )
     return q
-
-
-def unit_bounds(tol=1e-6):
-    """``((1 - tol)^2, (1 + tol)^2)``: ``|norm - 1| <= tol`` iff the squared norm lies between."""
-    return (1.0 - tol) ** 2, (1.0 + tol) ** 2
 
 
 def covariance(S, name, n, tol=1e-9):

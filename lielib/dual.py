@@ -55,9 +55,8 @@ class Dual:
         try:
             re, du = np.broadcast_arrays(re, du)
         except ValueError:
-            raise ValueError(
-                f"{name}: real part shape {re.shape} and dual part shape {du.shape} do not broadcast"
-            ) from None
+            raise ValueError(f"{name}: real part shape {re.shape} and dual part shape "
+                             f"{du.shape} do not broadcast") from None
         self.re = np.array(re)
         self.du = np.array(du)
 
@@ -150,10 +149,8 @@ class Dual:
 
 
 def apply(f, df, x):
-    """f(a + eps b) = f(a) + eps f'(a) b: the dual-number Taylor rule, Gallo (2022) eq. (341).
-
-    ``f`` and ``df`` are numpy functions of the real part; ``x`` a Dual (or a real array).
-    """
+    """f(a + eps b) = f(a) + eps f'(a) b: the dual-number Taylor rule, Gallo (2022) eq. (341);
+    ``f`` and ``df`` are numpy functions of the real part; ``x`` a Dual (or a real array)."""
     x = _as_dual(x)
     return Dual(f(x.re), df(x.re) * x.du)
 
@@ -189,11 +186,9 @@ def log(x):
 
 
 def arctan2(y, x):
-    """Dual angle of the point (x, y): atan2(y.re, x.re) + eps (x.re y.du - y.re x.du) / (x.re^2 + y.re^2).
-
-    Used to read the dual angle theta + eps d off cos and sin of a dual angle; undefined when
-    x.re = y.re = 0.
-    """
+    """Dual angle of the point (x, y),
+    atan2(y.re, x.re) + eps (x.re y.du - y.re x.du) / (x.re^2 + y.re^2), used to read the dual
+    angle theta + eps d off cos and sin of a dual angle; undefined when x.re = y.re = 0."""
     y, x = _as_dual(y, "y"), _as_dual(x, "x")
     r2 = x.re**2 + y.re**2
     if np.any(r2 == 0):
@@ -203,12 +198,10 @@ def arctan2(y, x):
 
 # -- forward-mode differentiation, dual vectors (Part II, chapter "Dual numbers") -----------------
 def derivative(f, x):
-    """``f'(x)`` by forward-mode differentiation: the dual part of ``f(x + eps)``.
-
-    By eq. (341), f(x + 1 eps) = f(x) + eps f'(x), exactly (no step size, no truncation): ``f``
-    must be written with the operations of :class:`Dual` and the functions of this module.
-    ``x`` a real array; returns ``(f(x), f'(x))``, element by element.
-    """
+    """``f'(x)`` by forward-mode differentiation, the dual part of ``f(x + eps)``: by eq. (341),
+    f(x + 1 eps) = f(x) + eps f'(x), exactly (no step size, no truncation). ``f`` must be
+    written with the operations of :class:`Dual` and the functions of this module. ``x`` a real
+    array; returns ``(f(x), f'(x))``, element by element."""
     x = _check.array(x, "x", ())
     y = f(Dual(x, np.ones_like(x)))
     if not isinstance(y, Dual):
@@ -232,6 +225,7 @@ def dot(a, b):
 
 
 def cross(a, b):
-    """Dual cross product a x b = a.re x b.re + eps (a.re x b.du + a.du x b.re); Gallo eq. (344)."""
+    """Dual cross product a x b = a.re x b.re + eps (a.re x b.du + a.du x b.re); Gallo
+    eq. (344)."""
     a, b = _vectors("cross", a, b)
     return Dual(np.cross(a.re, b.re), np.cross(a.re, b.du) + np.cross(a.du, b.re))

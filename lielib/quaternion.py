@@ -117,13 +117,11 @@ def _to_matrix(q, R):
 
 def from_matrix(R):
     """Unit quaternion ``(w, x, y, z)`` of a rotation matrix by Shepperd's method, canonical
-    sign (see :func:`canonical`).
-
-    From ``4 w^2 = 1 + tr R`` and ``4 x^2 = 1 + 2 R_00 - tr R`` (same for y, z) take the largest
-    of the four, then the others from the off-diagonal sums and differences, e.g.
-    ``4 w x = R_21 - R_12``, ``4 x y = R_01 + R_10`` (Shepperd 1978, J. Guid. Control 1(3)).
-    Dividing by the largest component keeps the result accurate near angle pi, where w -> 0.
-    """
+    sign (see :func:`canonical`). From ``4 w^2 = 1 + tr R`` and ``4 x^2 = 1 + 2 R_00 - tr R``
+    (same for y, z) take the largest of the four, then the others from the off-diagonal sums
+    and differences, e.g. ``4 w x = R_21 - R_12``, ``4 x y = R_01 + R_10`` (Shepperd 1978,
+    J. Guid. Control 1(3)). Dividing by the largest component keeps the result accurate near
+    angle pi, where w -> 0."""
     return _from_matrix(_check.rotation(R, "R"))
 
 
@@ -171,15 +169,13 @@ def _exp(v, q):
 
 
 def log(q):
-    """Logarithm of a unit quaternion ``q = (w, x, y, z)``: ``v`` with ``exp(v) == q``.
-
+    """Logarithm of a unit quaternion ``q = (w, x, y, z)``: ``v`` with ``exp(v) == q``,
     ``v = (atan2(|q_v|, w) / |q_v|) q_v``, so ``|v|`` lies in [0, pi] and ``2 v`` is the rotation
     vector (Gallo 2022, Eqs. 265-266, with atan2 so that w < 0 maps to ``|v| > pi/2``). atan2 is
     accurate to rounding for small ``|q_v|``, so the ratio needs no series; at ``q_v = 0`` it is
     its limit ``1 / w``. Apply ``canonical`` first for a rotation angle ``2|v| <= pi``. For
     ``q = -1`` the direction is undefined; ``(pi, 0, 0)`` is returned. ``q`` is divided by its
-    norm first (it must be unit within 1e-6).
-    """
+    norm first (it must be unit within 1e-6)."""
     return _log(_check.unit(q, "q", 4))
 
 
@@ -275,13 +271,11 @@ def angular_velocity(q, qdot, frame="body"):
 
 def slerp(q0, q1, t, shortest=True):
     """Spherical linear interpolation ``q(t) = q0 (q0* q1)^t = q0 exp(t log(q0* q1))`` of
-    (w, x, y, z) quaternions; Gallo (2022) eqs. (277)-(278).
-
-    ``q1`` and ``-q1`` are the same rotation; with ``shortest`` (the default) ``-q1`` is used
-    when ``q0 . q1 < 0``, so that the path turns by the smaller angle (at most pi); with
-    ``shortest=False`` the given sign is kept and the path may turn the long way round (up to
-    2 pi). ``t`` broadcasts against the batch shape. -> (..., 4).
-    """
+    (w, x, y, z) quaternions; Gallo (2022) eqs. (277)-(278). ``q1`` and ``-q1`` are the same
+    rotation; with ``shortest`` (the default) ``-q1`` is used when ``q0 . q1 < 0``, so that the
+    path turns by the smaller angle (at most pi); with ``shortest=False`` the given sign is kept
+    and the path may turn the long way round (up to 2 pi). ``t`` broadcasts against the batch
+    shape. -> (..., 4)."""
     q0, q1 = _unit(q0, "q0"), _unit(q1, "q1")
     t = _check.array(t, "t", ())
     if shortest:

@@ -87,8 +87,7 @@ def hat(xi):
     eq. (328). (..., 6) -> (..., 4, 4)."""
     xi, rho, phi = _split(xi)
     X = np.zeros(xi.shape[:-1] + (4, 4))
-    X[..., :3, :3] = so3.hat(phi)
-    X[..., :3, 3] = rho
+    X[..., :3, :3], X[..., :3, 3] = so3.hat(phi), rho
     return X
 
 
@@ -102,11 +101,9 @@ def vee(X):
 
 # -- exponential and logarithm -----------------------------------------------------------------
 def exp(xi):
-    """``Exp(rho, phi) = [[Exp(phi), J_l(phi) rho], [0, 1]]``. (..., 6) -> (..., 4, 4).
-
-    Gallo (2022) eq. (335) writes the translation as ``((I - Exp(r)) hat(r) s + r r^T s)/|r|^2``,
-    which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there.
-    """
+    """``Exp(rho, phi) = [[Exp(phi), J_l(phi) rho], [0, 1]]``. (..., 6) -> (..., 4, 4). Gallo
+    (2022) eq. (335) writes the translation as ``((I - Exp(r)) hat(r) s + r r^T s)/|r|^2``,
+    which equals ``J_l(r) s`` and is 0/0 at r = 0 (his eq. 336); ``J_l`` has a series there."""
     return _exp(_check.array(xi, "xi", (6,)))
 
 
@@ -286,9 +283,8 @@ def random(rng=None, size=(), translation_scale=1.0):
     """Random poses of batch shape ``size``: Haar-uniform rotation, translation
     ``translation_scale * N(0, I_3)``. ``rng`` as in :func:`lielib.so3.random`."""
     rng = np.random.default_rng(rng)
-    size = (size,) if np.isscalar(size) else tuple(size)
     R = so3.random(rng, size)
-    return from_rt(R, translation_scale * rng.standard_normal(size + (3,)))
+    return from_rt(R, translation_scale * rng.standard_normal(R.shape[:-2] + (3,)))
 
 
 # -- powers, twists of a motion, the adjoint of the algebra, BCH (Part II, "Rigid motions") ----

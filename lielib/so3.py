@@ -184,12 +184,10 @@ def hat(w):
 
 
 def vee(W, tol=None):
-    """Vector of the skew-symmetric part of ``W``: inverse of :func:`hat`. (..., 3, 3) -> (..., 3).
-
-    Returns ``vee((W - W^T) / 2)``, which reads the entries of a skew-symmetric matrix and is the
-    least-squares inverse of ``hat`` for any other. With ``tol`` given, raises ``ValueError`` when
-    ``max |W + W^T| > tol``; by default the symmetric part is ignored without a check.
-    """
+    """Vector of the skew-symmetric part ``(W - W^T) / 2`` of ``W``: it reads the entries of a
+    skew-symmetric matrix and is the least-squares inverse of :func:`hat` for any other. With
+    ``tol`` given, raises ``ValueError`` when ``max |W + W^T| > tol``; by default the symmetric
+    part is ignored without a check. (..., 3, 3) -> (..., 3)."""
     W = _check.array(W, "W", (3, 3))
     if tol is not None:
         sym = np.abs(W + np.swapaxes(W, -1, -2)).max(initial=0.0)
@@ -298,11 +296,9 @@ def _jac(w, side, J):
 
 
 def jac_right_inv(w):
-    """Inverse right Jacobian ``J_r^-1(w) = I + hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``.
-
+    """Inverse right Jacobian ``J_r^-1(w) = I + hat(w)/2 + (1/t^2 - cot(t/2)/(2t)) hat(w)^2``;
     Gallo (2022) Table 8 prints the coefficient as ``1/t^2 - (1 + cos t)/(2 t sin t)``, equal
-    but 0/0 at pi; ``cot(t/2)`` is finite there. Singular at t = 2 pi. (..., 3) -> (..., 3, 3).
-    """
+    but 0/0 at pi; ``cot(t/2)`` is finite there. Singular at t = 2 pi. (..., 3) -> (..., 3, 3)."""
     return _jac_inv(_check.array(w, "w", (3,)), 1.0)
 
 
@@ -345,11 +341,9 @@ def minus_left(X, Y, tol=ROTATION_TOL):
 
 def slerp(R0, R1, t, tol=ROTATION_TOL):
     """Spherical linear interpolation ``R(t) = R0 Exp(t Log(R0^T R1))``; Gallo (2022) eq. (279).
-
-    Constant angular velocity about a fixed axis, ``R(0) = R0``, ``R(1) = R1``; through the
+    Constant angular velocity about a fixed axis, ``R(0) = R0``, ``R(1) = R1``, through the
     shorter arc (``Log`` angle <= pi). ``t`` is a scalar or an array broadcasting against the
-    batch shape of ``R0`` and ``R1``.
-    """
+    batch shape of ``R0`` and ``R1``."""
     R0, R1 = _check.rotation(R0, "R0", tol), _check.rotation(R1, "R1", tol)
     t = _check.array(t, "t", ())
     return R0 @ exp(t[..., None] * minus(R0, R1, tol))
@@ -357,12 +351,10 @@ def slerp(R0, R1, t, tol=ROTATION_TOL):
 
 # -- sampling, checking, projecting ------------------------------------------------------------
 def random(rng=None, size=()):
-    """Haar-uniform random rotations of batch shape ``size`` (an int or a tuple).
-
-    ``rng`` is a ``numpy.random.Generator``, an int seed or None (``np.random.default_rng(rng)``).
-    A normalized standard Gaussian 4-vector is a uniform unit quaternion (scalar first,
-    ``(w, x, y, z)``), whose rotation matrix is Haar distributed.
-    """
+    """Haar-uniform random rotations of batch shape ``size`` (an int or a tuple); ``rng`` is a
+    ``numpy.random.Generator``, an int seed or None (``np.random.default_rng(rng)``). A
+    normalized standard Gaussian 4-vector is a uniform unit quaternion (scalar first,
+    ``(w, x, y, z)``), whose rotation matrix is Haar distributed."""
     rng = np.random.default_rng(rng)
     size = (size,) if np.isscalar(size) else tuple(size)
     q = rng.standard_normal(size + (4,))
@@ -372,10 +364,8 @@ def random(rng=None, size=()):
 
 def is_rotation(R, tol=1e-9):
     """Boolean array: ``max |R^T R - I| <= tol`` and ``|det R - 1| <= tol``, entries finite.
-
     Never raises on a matrix that is not a rotation (NaN gives False); raises ``ValueError``
-    only when the trailing shape is not (3, 3).
-    """
+    only when the trailing shape is not (3, 3)."""
     a = np.asarray(R, dtype=np.float64)
     finite = np.isfinite(a)
     # Non-finite entries are zeroed only so that _check validates the shape alone.
@@ -438,14 +428,11 @@ def from_axis_angle(axis, angle, tol=1e-6):
 
 
 def to_cayley(R, tol=ROTATION_TOL, pi_tol=CAYLEY_PI_TOL):
-    """Cayley / Rodrigues (Gibbs) vector ``c = tan(theta/2) n``.
-
-    Taylor's notes, "Cayley Transform Representation" (seed lines 415-435), use this form:
-    ``a = tan(theta/2) n``, ``skew(a) = (R - I)(I + R)^-1``, equivalently
+    """Cayley / Rodrigues (Gibbs) vector ``c = tan(theta/2) n``, Taylor's ``a`` ("Cayley
+    Transform Representation", seed lines 415-435): ``skew(a) = (R - I)(I + R)^-1``, equivalently
     ``c = vee(R - R^T) / (1 + tr R)``. Computed here from the robust :func:`log`,
     ``c = (tan(theta/2)/theta) w``. Raises ``ValueError`` when ``theta > pi - pi_tol``, where c
-    is infinite. (..., 3, 3) -> (..., 3).
-    """
+    is infinite. (..., 3, 3) -> (..., 3)."""
     w = log(R, tol)
     theta = np.linalg.norm(w, axis=-1)
     if np.any(theta > np.pi - pi_tol):
@@ -472,14 +459,11 @@ def from_cayley(c):
 
 
 def compose_cayley(c1, c2):
-    """Cayley vector of ``from_cayley(c1) @ from_cayley(c2)``:
-    ``c = (c1 + c2 + c1 x c2) / (1 - c1 . c2)``.
-
-    With ``c = tan(theta/2) n`` this is the product of the quaternions ``(1, c1)``, ``(1, c2)``
-    (scalar first) divided by its scalar part (Rodrigues' composition of rotations). The
-    product is a half turn, and ``c`` infinite, when ``c1 . c2 = 1``: raises ``ValueError``
-    there. (..., 3), (..., 3) -> (..., 3).
-    """
+    """Cayley vector of ``from_cayley(c1) @ from_cayley(c2)``,
+    ``c = (c1 + c2 + c1 x c2) / (1 - c1 . c2)``: with ``c = tan(theta/2) n``, the product of
+    the quaternions ``(1, c1)``, ``(1, c2)`` (scalar first) divided by its scalar part
+    (Rodrigues' composition of rotations). The product is a half turn, and ``c`` infinite, when
+    ``c1 . c2 = 1``: raises ``ValueError`` there. (..., 3), (..., 3) -> (..., 3)."""
     c1 = _check.array(c1, "c1", (3,))
     c2 = _check.array(c2, "c2", (3,))
     den = 1.0 - np.sum(c1 * c2, axis=-1)
