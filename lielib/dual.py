@@ -39,13 +39,11 @@ def _vectors(what, a, b):
 
 
 class Dual:
-    """Dual number (array) ``re + eps du`` with ``eps**2 == 0``; Gallo (2022) sec. 6.5.1.
-
-    ``re`` and ``du`` are float64 arrays broadcast to one shape. Supports ``+ - * /``, unary
+    """Dual number (array) ``re + eps du`` with ``eps**2 == 0``; Gallo (2022) sec. 6.5.1. ``re``
+    and ``du`` are float64 arrays broadcast to one shape. Supports ``+ - * /``, unary
     ``-``, ``** p`` for real p, indexing and ``numpy`` operands on either side. Division by a
     dual number whose real part is zero raises ``ValueError`` (Gallo eq. after (339):
-    (x + y eps)^-1 = 1/x - eps y/x^2).
-    """
+    (x + y eps)^-1 = 1/x - eps y/x^2)."""
 
     __array_ufunc__ = None  # numpy defers to our reflected operators: ndarray * Dual -> Dual
 

@@ -202,14 +202,12 @@ def _exp(v, q):
 
 
 def log(dq, tol=1e-6):
-    """Logarithm of a unit dual quaternion: the pure ``(0, w) + eps (0, u)``, (..., 8).
-
-    The sign of dq is taken with qr_w >= 0 (one pose), so the half angle ``h = atan2(|qr_v|,
+    """Logarithm of a unit dual quaternion: the pure ``(0, w) + eps (0, u)``, (..., 8). The sign
+    of dq is taken with qr_w >= 0 (one pose), so the half angle ``h = atan2(|qr_v|,
     qr_w)`` lies in [0, pi/2] and ``s = sin(h)/h >= 2/pi``; inverting :func:`exp`,
     ``w = qr_v / s``, ``w . u = -qd_w / s``, ``u = (qd_v - (w . u) c w) / s``. The result is
     ``(0, phi/2, 0, rho/2)`` with ``(rho, phi) = se3.log`` of the same pose (|phi| <= pi);
-    Gallo (2022) sec. 6.6 ("half transform vector", eq. (377)). Real part first.
-    """
+    Gallo (2022) sec. 6.6 ("half transform vector", eq. (377)). Real part first."""
     return _log(_unit(dq, "dq", tol))
 
 
@@ -243,18 +241,15 @@ def sclerp(dq0, dq1, t, tol=1e-6):
 
 # -- screws --------------------------------------------------------------------------------------
 def to_screw(dq, tol=1e-6, eps=1e-12):
-    """Screw (l, m, theta, d) of a unit dual quaternion; Gallo eqs. (400)-(403).
-
-    With the sign of dq taken so that qr_w >= 0 and ``s = |qr_v| = sin(theta/2)``:
-    ``theta = 2 atan2(s, qr_w)`` in [0, pi], ``l = qr_v / s``, ``d = -2 qd_w / s``,
-    ``m = (qd_v - (d/2) qr_w l) / s``, projected onto the plane normal to l. ``l``, ``m``
-    (..., 3), ``theta``, ``d`` (...). m grows like 1/theta as the rotation vanishes (the axis
-    recedes). Pure translation (s <= ``eps``): theta = 0, l = t/|t|, m = 0, d = |t| (l = (1, 0,
-    0), d = 0 at the identity, as pytransform3d); Gallo writes this case with infinite pitch
-    (eqs. (386)-(390)). (..., 8), real part first.
-    """
-    dq = _unit(dq, "dq", tol)
-    out = _to_screw(dq, eps)
+    """Screw (l, m, theta, d) of a unit dual quaternion; Gallo eqs. (400)-(403). With the sign
+    of dq taken so that qr_w >= 0 and ``s = |qr_v| = sin(theta/2)``: ``theta = 2 atan2(s, qr_w)``
+    in [0, pi], ``l = qr_v / s``, ``d = -2 qd_w / s``, ``m = (qd_v - (d/2) qr_w l) / s``,
+    projected onto the plane normal to l. ``l``, ``m`` (..., 3), ``theta``, ``d`` (...). m grows
+    like 1/theta as the rotation vanishes (the axis recedes). Pure translation (s <= ``eps``):
+    theta = 0, l = t/|t|, m = 0, d = |t| (l = (1, 0, 0), d = 0 at the identity, as
+    pytransform3d); Gallo writes this case with infinite pitch (eqs. (386)-(390)). (..., 8),
+    real part first."""
+    out = _to_screw(_unit(dq, "dq", tol), eps)
     return out[..., 0:3], out[..., 3:6], out[..., 6], out[..., 7]
 
 
@@ -284,14 +279,12 @@ def _to_screw(dq, eps, screw):
 
 
 def from_screw(l, m, theta, d, tol=1e-6):
-    """``cos(theta_hat/2) + (l + eps m) sin(theta_hat/2)``, ``theta_hat = theta + eps d``.
-
-    Yu et al. eqs. (1)-(3), Gallo eqs. (395)-(399), the dual sine and cosine of
-    :mod:`lielib.dual`: ``qr = (cos(theta/2), sin(theta/2) l)``, ``qd = (-(d/2) sin(theta/2),
-    sin(theta/2) m + (d/2) cos(theta/2) l)``. ``l`` (..., 3) unit, ``m`` (..., 3) with
-    l . m = 0 (Plücker), ``theta``, ``d`` (...); theta = 0 is the translation d l. -> (..., 8),
-    real part first.
-    """
+    """``cos(theta_hat/2) + (l + eps m) sin(theta_hat/2)``, ``theta_hat = theta + eps d``: Yu
+    et al. eqs. (1)-(3), Gallo eqs. (395)-(399), with the dual sine and cosine of
+    :mod:`lielib.dual`, ``qr = (cos(theta/2), sin(theta/2) l)``,
+    ``qd = (-(d/2) sin(theta/2), sin(theta/2) m + (d/2) cos(theta/2) l)``. ``l`` (..., 3) unit,
+    ``m`` (..., 3) with l . m = 0 (Plücker), ``theta``, ``d`` (...); theta = 0 is the
+    translation d l. -> (..., 8), real part first."""
     l = _check.unit(l, "l", 3, tol)
     m = _check.array(m, "m", (3,))
     lm = np.abs(np.sum(l * m, axis=-1))
@@ -304,14 +297,12 @@ def from_screw(l, m, theta, d, tol=1e-6):
 
 # -- dual Rodrigues parameters -------------------------------------------------------------------
 def dual_rodrigues(dq):
-    """Dual Rodrigues parameters ``r + eps r0 = (dual vector part) / (dual scalar part)``.
-
-    Yu et al. eq. (14) (their scalar-last Q_hat_4 is our scalar), ``= l_hat tan(theta_hat/2)``
-    (their eq. (7)): ``r = qr_v / qr_w = tan(theta/2) l``, ``r0 = (qd_v qr_w - qr_v qd_w) /
-    qr_w^2 = tan(theta/2) m + (d/2) sec^2(theta/2) l``. Returns (r, r0), each (..., 3); the
-    same for every dual-number multiple of dq (real part first, (..., 8)); infinite at angle pi
-    (qr_w = 0: ValueError).
-    """
+    """Dual Rodrigues parameters ``r + eps r0 = (dual vector part) / (dual scalar part)``: Yu
+    et al. eq. (14) (their scalar-last Q_hat_4 is our scalar), ``= l_hat tan(theta_hat/2)``
+    (their eq. (7)), so ``r = qr_v / qr_w = tan(theta/2) l`` and
+    ``r0 = (qd_v qr_w - qr_v qd_w) / qr_w^2 = tan(theta/2) m + (d/2) sec^2(theta/2) l``. Returns
+    (r, r0), each (..., 3); the same for every dual-number multiple of dq (real part first,
+    (..., 8)); infinite at angle pi (qr_w = 0: ValueError)."""
     dq = _check.array(dq, "dq", (8,))
     if np.any(dq[..., 0] == 0):
         raise ValueError(f"dq has qr_w = 0 (rotation angle pi): its dual Rodrigues parameters "

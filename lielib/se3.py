@@ -118,13 +118,11 @@ def _exp(xi, T):
 
 
 def log(T, tol=POSE_TOL):
-    """``Log(T) = (J_l^-1(phi) t, phi)`` with ``phi = so3.log(R)``, angle in ``[0, pi]``.
-
-    Gallo (2022) eq. (337) solves the linear system of eq. (335); ``J_l^-1 = I - hat(phi)/2 +
+    """``Log(T) = (J_l^-1(phi) t, phi)`` with ``phi = so3.log(R)``, angle in ``[0, pi]``. Gallo
+    (2022) eq. (337) solves the linear system of eq. (335); ``J_l^-1 = I - hat(phi)/2 +
     (1/t^2 - cot(t/2)/(2t)) hat(phi)^2`` is its closed-form solution and stays regular at pi.
     At angle pi the sign of ``phi`` follows :func:`lielib.so3.log` and ``rho`` is consistent
-    with it. (..., 4, 4) -> (..., 6).
-    """
+    with it. (..., 4, 4) -> (..., 6)."""
     return _log(_check.pose(T, "T", tol))
 
 
@@ -158,8 +156,7 @@ def q_matrix(xi):
     """
     xi, rho, phi = _split(xi)
     P, F = so3.hat(rho), so3.hat(phi)
-    c = _q_coefficients(phi)[..., None, None]
-    c1, c2, c3 = c[..., 0, :, :], c[..., 1, :, :], c[..., 2, :, :]
+    c1, c2, c3 = np.moveaxis(_q_coefficients(phi), -1, 0)[..., None, None]
     FP, PF, FPF = F @ P, P @ F, F @ P @ F
     return (0.5 * P + c1 * (FP + PF + FPF) + c2 * (F @ FP + PF @ F - 3.0 * FPF)
             + c3 * (FPF @ F + F @ FPF))
