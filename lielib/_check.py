@@ -76,8 +76,7 @@ def _require_rotation(err, det, name, shape, tol):
         raise ValueError(
             f"{name} is not a rotation matrix (max |R^T R - I| = {np.max(err):.3g}, "
             f"det = {np.ravel(det)[np.argmax(np.ravel(bad))]:.6g}, tol {tol:g}; shape {shape}); "
-            "project it with lielib.so3.renormalize first"
-        )
+            "project it with lielib.so3.renormalize first")
 
 
 def rotation(R, name="R", tol=1e-6):
@@ -115,8 +114,7 @@ def unit(q, name, n, tol=1e-6):
     if np.any(np.abs(norm - 1.0) > tol):
         raise ValueError(
             f"{name} must have unit norm (norms between {norm.min():.6g} and {norm.max():.6g}, "
-            f"tol {tol:g}; shape {q.shape}); normalize it first"
-        )
+            f"tol {tol:g}; shape {q.shape}); normalize it first")
     return q
 
 
@@ -128,7 +126,6 @@ def covariance(S, name, n, tol=1e-9):
         raise ValueError(f"{name} must be symmetric (shape {S.shape})")
     lo = np.linalg.eigvalsh(S).min(initial=0.0) if S.size else 0.0
     if lo < -tol * scale:
-        raise ValueError(
-            f"{name} must be positive semi-definite (smallest eigenvalue {lo:.3g}; shape {S.shape})"
-        )
+        raise ValueError(f"{name} must be positive semi-definite (smallest eigenvalue {lo:.3g}; "
+                         f"shape {S.shape})")
     return S

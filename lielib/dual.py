@@ -3,12 +3,9 @@
 Convention: ``Dual(re, du)`` holds two float64 arrays that broadcast against each other; every
 operation works element by element, so a ``Dual`` of shape (..., 4) is four dual numbers (a dual
 quaternion's coordinates), not one object. The rule behind every function here is the dual-number
-Taylor expansion, Gallo (2022) eq. (341),
-
-    f(a + eps b) = f(a) + eps b f'(a),
-
-exposed as :func:`apply`; Yu et al. (2023) eq. (3) and Gallo eqs. (397)-(398) are its instances
-for the sine and cosine of a dual angle theta + eps h.
+Taylor expansion ``f(a + eps b) = f(a) + eps b f'(a)``, Gallo (2022) eq. (341), exposed as
+:func:`apply`; Yu et al. (2023) eq. (3) and Gallo eqs. (397)-(398) are its instances for the
+sine and cosine of a dual angle theta + eps h.
 """
 
 import numpy as np

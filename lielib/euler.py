@@ -33,13 +33,10 @@ _AXIS = {"x": 0, "y": 1, "z": 2}
 
 def _parse(seq):
     """Axis indices of ``seq`` and whether it is intrinsic; ValueError if it is not valid."""
-    if not isinstance(seq, str) or len(seq) != 3 or not (
-        set(seq) <= set("xyz") or set(seq) <= set("XYZ")
-    ):
-        raise ValueError(
-            f"seq must be 3 axes, all from 'xyz' (extrinsic) or all from 'XYZ' (intrinsic), "
-            f"got {seq!r}"
-        )
+    if not (isinstance(seq, str) and len(seq) == 3
+            and (set(seq) <= set("xyz") or set(seq) <= set("XYZ"))):
+        raise ValueError(f"seq must be 3 axes, all from 'xyz' (extrinsic) or all from 'XYZ' "
+                         f"(intrinsic), got {seq!r}")
     if seq[0] == seq[1] or seq[1] == seq[2]:
         raise ValueError(f"seq must not repeat an axis in consecutive places, got {seq!r}")
     return tuple(_AXIS[c] for c in seq.lower()), seq.isupper()
@@ -56,11 +53,8 @@ def elementary_matrix(axis, angle):
     c, s = np.cos(angle), np.sin(angle)
     R = np.zeros(angle.shape + (3, 3))
     j, k = (axis + 1) % 3, (axis + 2) % 3  # the cyclic successors keep every case right handed
-    R[..., axis, axis] = 1.0
-    R[..., j, j] = c
-    R[..., k, k] = c
-    R[..., k, j] = s
-    R[..., j, k] = -s
+    R[..., axis, axis], R[..., j, j], R[..., k, k] = 1.0, c, c
+    R[..., k, j], R[..., j, k] = s, -s
     return R
 
 
@@ -138,8 +132,7 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
         warnings.warn(
             f"gimbal lock in {int(np.count_nonzero(gimbal))} of {gimbal.size} rotations "
             f"(seq {seq!r}): the third angle was set to 0; the angles still give R",
-            GimbalLockWarning, stacklevel=2,
-        )
+            GimbalLockWarning, stacklevel=2)
     return angles
 
 

@@ -4,10 +4,9 @@ A unit quaternion rotates a vector by the double product ``q v q*`` (Gallo 2022,
 so ``to_matrix(q) @ v == rotate(q, v)`` and ``multiply(p, q)`` is "first q, then p".
 ``q`` and ``-q`` are the same rotation; ``from_matrix`` returns the canonical one, ``w >= 0``.
 
-The exponential here is the quaternion exponential of the pure quaternion ``(0, v)``:
-``exp(v) = (cos|v|, sin|v| v/|v|)`` rotates by the angle ``2|v|`` about ``v/|v|`` (Gallo 2022,
-Eqs. 260-264: the "half rotation vector" ``h = r/2``). The rotation vector ``r`` of
-``lielib.so3`` is ``2 * log(q)``.
+``exp`` and ``log`` are those of the pure quaternion ``(0, v)``, with ``v`` the "half rotation
+vector" ``h = r/2`` of Gallo (2022), Eqs. 260-264: the rotation vector ``r`` of ``lielib.so3`` is
+``2 * log(q)``.
 
 Batched: leading dimensions broadcast, the trailing ``(4,)`` is the quaternion.
 """
@@ -95,8 +94,7 @@ def canonical(q):
     x, y, z is > 0. ``q`` and ``-q`` are the same rotation; this picks one, as scipy's
     ``as_quat(canonical=True)``."""
     q = _check.array(q, "q", (4,))
-    nonzero = q != 0.0
-    first = np.argmax(nonzero, axis=-1)[..., None]  # index of the first nonzero component
+    first = np.argmax(q != 0.0, axis=-1)[..., None]  # index of the first nonzero component
     lead = np.take_along_axis(q, first, axis=-1)
     return np.where(lead < 0.0, -q, q)
 

@@ -289,9 +289,9 @@ def power(T, t, tol=POSE_TOL):
     """``T^t = Exp(t Log(T))`` for any real ``t``: the screw motion of ``T`` scaled by ``t``
     (angle and translation along the screw axis both times t; Gallo 2022 eq. (130)).
     (..., 4, 4), (...) -> (..., 4, 4)."""
-    T = _check.pose(T, "T", tol)
+    xi = log(T, tol)                                 # validates T
     t = _check.array(t, "t", ())
-    return exp(t[..., None] * log(T, tol))
+    return exp(t[..., None] * xi)
 
 
 def space_twist(T, T_dot, tol=POSE_TOL):

@@ -486,9 +486,9 @@ def power(R, t, tol=ROTATION_TOL):
     odd, ``Exp(t r) = I + sin(t |r|) n^ + (1 - cos(t |r|)) n^2``). ``t`` broadcasts against the
     batch shape of ``R``. (..., 3, 3), (...) -> (..., 3, 3).
     """
-    R = _check.rotation(R, "R", tol)
+    w = log(R, tol)                                  # validates R
     t = _check.array(t, "t", ())
-    return exp(t[..., None] * log(R, tol))
+    return exp(t[..., None] * w)
 
 
 def space_angular_velocity(R, R_dot, tol=ROTATION_TOL):
