@@ -60,8 +60,7 @@ def _multiply(p, q, pq):
 def conjugate(q):
     """Conjugate ``q* = (w, -x, -y, -z)`` of ``q = (w, x, y, z)``; ``(p q)* = q* p*`` (Gallo
     2022, Sec. 5.4.2)."""
-    q = _check.array(q, "q", (4,))
-    return q * np.array([1.0, -1.0, -1.0, -1.0])
+    return _check.array(q, "q", (4,)) * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def norm(q):

@@ -422,8 +422,7 @@ def from_axis_angle(axis, angle, tol=1e-6):
     """``Rot(axis, angle) = cos(a) I + sin(a) hat(n) + (1 - cos a) n n^T``; Taylor's notes,
     "Rodrigues' Formula (1840)" (seed lines 373-385). ``axis`` (..., 3) must be unit within
     ``tol``, ``angle`` (...) broadcasts against it."""
-    axis = _check.unit(axis, "axis", 3, tol)
-    angle = _check.array(angle, "angle", ())
+    axis, angle = _check.unit(axis, "axis", 3, tol), _check.array(angle, "angle", ())
     return exp(axis * angle[..., None])
 
 
@@ -464,8 +463,7 @@ def compose_cayley(c1, c2):
     the quaternions ``(1, c1)``, ``(1, c2)`` (scalar first) divided by its scalar part
     (Rodrigues' composition of rotations). The product is a half turn, and ``c`` infinite, when
     ``c1 . c2 = 1``: raises ``ValueError`` there. (..., 3), (..., 3) -> (..., 3)."""
-    c1 = _check.array(c1, "c1", (3,))
-    c2 = _check.array(c2, "c2", (3,))
+    c1, c2 = _check.array(c1, "c1", (3,)), _check.array(c2, "c2", (3,))
     den = 1.0 - np.sum(c1 * c2, axis=-1)
     scale = (1.0 + np.sum(c1 * c1, axis=-1)) * (1.0 + np.sum(c2 * c2, axis=-1))
     # 1 - c1.c2 is the scalar part of the (unnormalized) product (1, c1)(1, c2); relative to
