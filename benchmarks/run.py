@@ -34,20 +34,7 @@ import scipy
 from scipy.spatial.transform import RigidTransform, Rotation
 
 import lielib
-from lielib import quaternion
-
-try:
-    from lielib import so3
-except ImportError:  # written concurrently; the rows needing it are skipped
-    so3 = None
-try:
-    from lielib import se3
-except ImportError:
-    se3 = None
-try:
-    from lielib import dualquat
-except ImportError:
-    dualquat = None
+from lielib import dualquat, quaternion, se3, so3
 
 try:
     import pytransform3d
@@ -123,15 +110,11 @@ def cases(rng, n):
     rot = lambda q: Rotation.from_quat(q, scalar_first=True)
     tf = RigidTransform.from_matrix
 
-    out = []
-    if so3 is not None:
-        out += [
-            ("so3.exp", lambda: so3.exp(rotvec), lambda: Rotation.from_rotvec(rotvec).as_matrix(),
-             None, pr and loop(pr.matrix_from_compact_axis_angle, rotvec[:m])),
-            ("so3.log", lambda: so3.log(R1), lambda: Rotation.from_matrix(R1).as_rotvec(),
-             lambda: rot1.as_rotvec(), pr and loop(pr.compact_axis_angle_from_matrix, R1[:m])),
-        ]
-    out += [
+    return [
+        ("so3.exp", lambda: so3.exp(rotvec), lambda: Rotation.from_rotvec(rotvec).as_matrix(),
+         None, pr and loop(pr.matrix_from_compact_axis_angle, rotvec[:m])),
+        ("so3.log", lambda: so3.log(R1), lambda: Rotation.from_matrix(R1).as_rotvec(),
+         lambda: rot1.as_rotvec(), pr and loop(pr.compact_axis_angle_from_matrix, R1[:m])),
         ("so3 compose (R1 @ R2)", lambda: R1 @ R2,
          lambda: (Rotation.from_matrix(R1) * Rotation.from_matrix(R2)).as_matrix(),
          lambda: rot1 * rot2, None),
@@ -140,40 +123,29 @@ def cases(rng, n):
          pr and loop(pr.concatenate_quaternions, q1[:m], q2[:m])),
         ("quaternion.rotate", lambda: quaternion.rotate(q1, points), lambda: rot(q1).apply(points),
          lambda: rot1.apply(points), pr and loop(pr.q_prod_vector, q1[:m], points[:m])),
-    ]
-    if se3 is not None:
-        out += [
-            ("se3.exp", lambda: se3.exp(xi),
-             lambda: RigidTransform.from_exp_coords(exp_coords).as_matrix(),
-             lambda: RigidTransform.from_exp_coords(exp_coords),
-             pt and loop(pt.transform_from_exponential_coordinates, exp_coords[:m])),
-            ("se3.log", lambda: se3.log(T1), lambda: tf(T1).as_exp_coords(),
-             lambda: tf1.as_exp_coords(),
-             pt and loop(pt.exponential_coordinates_from_transform, T1[:m])),
-            ("se3.compose", lambda: se3.compose(T1, T2), lambda: (tf(T1) * tf(T2)).as_matrix(),
-             lambda: tf1 * tf2, pt and loop(lambda a, b: pt.concat(b, a), T1[:m], T2[:m])),
-            ("se3.act", lambda: se3.act(T1, points), lambda: tf(T1).apply(points),
-             lambda: tf1.apply(points), pt and loop(pt.transform, T1[:m], hom[:m])),
-        ]
-    if dualquat is not None:
-        out += [
-            ("dualquat.multiply", lambda: dualquat.multiply(dq1, dq2),
-             lambda: (RigidTransform.from_dual_quat(dq1, scalar_first=True)
-                      * RigidTransform.from_dual_quat(dq2, scalar_first=True)
-                      ).as_dual_quat(scalar_first=True),
-             None, pt and loop(pt.concatenate_dual_quaternions, dq1[:m], dq2[:m])),
-        ]
-    return out, m
+        ("se3.exp", lambda: se3.exp(xi),
+         lambda: RigidTransform.from_exp_coords(exp_coords).as_matrix(),
+         lambda: RigidTransform.from_exp_coords(exp_coords),
+         pt and loop(pt.transform_from_exponential_coordinates, exp_coords[:m])),
+        ("se3.log", lambda: se3.log(T1), lambda: tf(T1).as_exp_coords(),
+         lambda: tf1.as_exp_coords(),
+         pt and loop(pt.exponential_coordinates_from_transform, T1[:m])),
+        ("se3.compose", lambda: se3.compose(T1, T2), lambda: (tf(T1) * tf(T2)).as_matrix(),
+         lambda: tf1 * tf2, pt and loop(lambda a, b: pt.concat(b, a), T1[:m], T2[:m])),
+        ("se3.act", lambda: se3.act(T1, points), lambda: tf(T1).apply(points),
+         lambda: tf1.apply(points), pt and loop(pt.transform, T1[:m], hom[:m])),
+        ("dualquat.multiply", lambda: dualquat.multiply(dq1, dq2),
+         lambda: (RigidTransform.from_dual_quat(dq1, scalar_first=True)
+                  * RigidTransform.from_dual_quat(dq2, scalar_first=True)
+                  ).as_dual_quat(scalar_first=True),
+         None, pt and loop(pt.concatenate_dual_quaternions, dq1[:m], dq2[:m])),
+    ], m
 
 
 def print_environment():
     print(f"python {platform.python_version()}, numpy {np.__version__}, scipy {scipy.__version__}, "
           f"pytransform3d {getattr(pytransform3d, '__version__', 'not installed')}, "
           f"lielib {lielib.__version__}; {os.cpu_count()} CPUs")
-    missing = [name for name, mod in [("so3", so3), ("se3", se3), ("dualquat", dualquat)]
-               if mod is None]
-    if missing:
-        print(f"lielib modules missing, rows skipped: {', '.join(missing)}")
     try:
         from threadpoolctl import threadpool_info
         for pool in threadpool_info():
@@ -185,6 +157,14 @@ def print_environment():
     env = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
            if k in os.environ}
     print(f"thread environment: {env or 'none set'}")
+
+
+#: The rows that time a lielib function (the others time numpy or are shown for reference).
+LIELIB_ROWS = ("so3.", "se3.", "quaternion.", "dualquat.")
+
+
+def _fmt(ratio, width):
+    return f"{ratio:>{width}.2f}" if ratio is not None else f"{'-':>{width}}"
 
 
 def main(argv=None):
@@ -203,7 +183,7 @@ def main(argv=None):
     print(header)
     print("-" * len(header))
     rng = np.random.default_rng(0)
-    fmt = lambda r, w: f"{r:>{w}.2f}" if r is not None else f"{'-':>{w}}"
+    slow, pt3d_ratios = [], []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # pytransform3d's checks may warn on rounding
         for n in sizes:
@@ -215,9 +195,17 @@ def main(argv=None):
                 s = times[1] / n / t
                 o = times[2] / n / t if objects else None
                 p = best_times([pt3d], max(1, args.repeats // 2))[0] / m / t if pt3d else None
-                print(f"{name:<24}{n:>9}{t:>15.3e}{fmt(s, 14)}{fmt(o, 15)}{fmt(p, 8)}",
+                print(f"{name:<24}{n:>9}{t:>15.3e}{_fmt(s, 14)}{_fmt(o, 15)}{_fmt(p, 8)}",
                       flush=True)
+                if name.startswith(LIELIB_ROWS):
+                    slow += [f"{name} at n = {n}: {s:.2f}"] if n >= 10**4 and s < 1 else []
+                    pt3d_ratios += [(p, name, n)] if p else []
             print()
+    # The issue's bars (issue 12): read, not asserted.
+    print(f"scipy (arrays) / lielib below 1 at n >= 1e4: {'; '.join(slow) or 'none'}")
+    if pt3d_ratios:
+        p, name, n = min(pt3d_ratios)
+        print(f"smallest pytransform3d / lielib per element: {p:.0f} ({name}, n = {n})")
 
 
 if __name__ == "__main__":

@@ -23,23 +23,39 @@ _CPU_PROBE = ("import resource as _resource\n"
               "print(_usage.ru_utime + _usage.ru_stime)")
 
 
+def _time(stamp):
+    return datetime.fromisoformat(stamp.replace("Z", "+00:00"))
+
+
 def _seconds(start, end):
-    parse = lambda s: datetime.fromisoformat(s.replace("Z", "+00:00"))  # noqa: E731
-    return (parse(end) - parse(start)).total_seconds()
+    return (_time(end) - _time(start)).total_seconds()
 
 
-def run(path, out=None, timeout=600):
+def _printed(cell):
+    return "".join(o.get("text", "") for o in cell.outputs)
+
+
+def run(path, out=None, timeout=600, prologue=None, epilogue=None):
     """The executed notebook of the chapter at ``path``, with ``nb.metadata["kernel_time"]``
-    = {"cpu": CPU seconds of the kernel process, "cells": wall seconds of its cells}."""
+    = {"cpu": CPU seconds of the kernel process, "cells": wall seconds of its cells}.
+
+    ``prologue`` and ``epilogue`` are code run before the first and after the last cell (to
+    measure something in the chapter's kernel); they are not part of the returned notebook,
+    and what the epilogue prints is ``nb.metadata["epilogue"]``."""
     path = Path(path).resolve()
     nb = jupytext.read(path)
-    nb.cells.append(nbformat.v4.new_code_cell(_CPU_PROBE))
+    if prologue:
+        nb.cells.insert(0, nbformat.v4.new_code_cell(prologue))
+    nb.cells.append(nbformat.v4.new_code_cell((epilogue or "") + "\n" + _CPU_PROBE))
     client = nbclient.NotebookClient(nb, timeout=timeout, kernel_name="python3",
                                      record_timing=True,
                                      resources={"metadata": {"path": str(path.parent)}})
     client.execute()
-    probe = nb.cells.pop()
-    cpu = float("".join(o.get("text", "") for o in probe.outputs).split()[-1])
+    printed = _printed(nb.cells.pop()).rstrip("\n").rpartition("\n")
+    if prologue:
+        nb.cells.pop(0)
+    cpu = float(printed[2])
+    nb.metadata["epilogue"] = printed[0]
     cells = sum(_seconds(c.metadata.execution["iopub.execute_input"],
                          c.metadata.execution["shell.execute_reply"])
                 for c in nb.cells if "iopub.execute_input" in c.metadata.get("execution", {}))
