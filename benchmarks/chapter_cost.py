@@ -19,8 +19,13 @@ BOOK = Path(__file__).resolve().parent.parent / "book"
 
 # Run in the chapter's kernel before its first cell: numba's import, timed, and every first
 # call of a compiled function (numba's _compile_for_args: a cache load or a compilation).
+# numpy and scipy.stats are imported first, untimed: every page imports them (lielib's
+# checks do) with or without numba, and numba's import and first load would otherwise be
+# charged with them.
 PROLOGUE = """
 import time as _time
+import numpy as _numpy
+import scipy.stats as _stats
 _t = _time.perf_counter()
 import numba as _numba
 from numba.core.dispatcher import Dispatcher as _Dispatcher

@@ -143,9 +143,9 @@ def batched(layout):
 class Batched:
     """A per-element function and the loop over a batch that calls it (see :func:`batched`).
 
-    The leading dimensions of the inputs broadcast (``np.broadcast_to``, a view) and are
-    flattened to one (``reshape``, a view unless a broadcast input must be copied); numba
-    compiles the loop on its first call for the array types it meets, and caches it.
+    The leading dimensions of the inputs broadcast (``np.broadcast_to``) and are flattened to
+    one, into C-contiguous arrays (a view when the input is one already, else a copy); numba
+    compiles the loop on its first call, for float64 C arrays, and caches it.
     """
 
     def __init__(self, f, layout):
@@ -164,7 +164,11 @@ class Batched:
         batch = shapes[0] if same else np.broadcast_shapes(*shapes)
         out = np.empty(batch + self.out)
         if out.size:
-            flat = [(a if same else np.broadcast_to(a, batch + c)).reshape((-1,) + c)
+            # C-contiguous inputs only, so that each loop is compiled (and cached) for one
+            # array layout: a view with other strides is copied, as numba would otherwise
+            # compile the loop again for it.
+            flat = [np.ascontiguousarray(
+                        (a if same else np.broadcast_to(a, batch + c)).reshape((-1,) + c))
                     for a, c in zip(arrays, self.cores)]
             self.loop(*flat, out.reshape((-1,) + self.out))
         return out

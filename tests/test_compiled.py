@@ -15,6 +15,8 @@ from lielib import _compiled, dualquat, quaternion, se3, so3
 
 from tests.numeric import assert_close
 
+EPS = np.finfo(float).eps
+
 
 def rotate_ref(q, v):
     return np.einsum("...ij,...j->...i", quaternion.to_matrix(q), v)
@@ -53,16 +55,34 @@ def test_batched_equals_elementwise(shape, rng):
         out = f(x)
         flat = x.reshape((-1,) + x.shape[len(shape):])
         ref = np.array([f(e) for e in flat]).reshape(out.shape)
-        np.testing.assert_array_equal(out, ref)   # the same compiled formula, element by element
+        # the same compiled formula, element by element: equal to the rounding of the
+        # vectorized loop (a few units in the last place at most)
+        assert_close(out, ref, rtol=4 * EPS, atol=4 * EPS)
 
 
 def test_non_contiguous_and_integer_input():
     T = se3.random(3, (6, 2))[:, 1]
-    np.testing.assert_array_equal(se3.log(T), se3.log(T.copy()))
+    assert_close(se3.log(T), se3.log(T.copy()), rtol=4 * EPS, atol=4 * EPS)
     w = np.random.default_rng(4).normal(size=(3, 6)).T
-    np.testing.assert_array_equal(so3.exp(w), so3.exp(w.copy()))
+    assert_close(so3.exp(w), so3.exp(w.copy()), rtol=4 * EPS, atol=4 * EPS)
     np.testing.assert_array_equal(so3.log(np.eye(3, dtype=int)), np.zeros(3))
     np.testing.assert_array_equal(se3.act(np.eye(4).tolist(), [1, 2, 3]), [1.0, 2.0, 3.0])
+
+
+def test_a_loop_is_compiled_for_one_array_layout(rng):
+    # views with other strides and broadcast (stride 0) inputs reach the loop as C arrays, so
+    # it never compiles (nor caches) a second version of itself for them
+    a = rng.normal(size=(4, 6))
+    views = [(a[:, :3], a[:, 3:]), (a[:, ::2], a[0, :3]), (a.T[:3].T, np.ones(3))]
+    adder = _compiled.Batched(_add, "(3),(3)->(3)")
+    for x, y in views:
+        assert_close(adder(x, y), x + y, rtol=EPS, atol=0)
+    assert len(adder.loop.signatures) == 1, adder.loop.signatures
+
+
+def _add(x, y, out):
+    for i in range(3):
+        out[i] = x[i] + y[i]
 
 
 def test_empty_batches():
