@@ -332,14 +332,11 @@ def act_line(dq, l, m, tol=1e-6):
 
 def dlb(dqs, weights, tol=1e-6):
     """Dual-quaternion linear blending ``sum_i w_i q_i / |sum_i w_i q_i|`` (Kavan et al. 2008)
-    with the dual-number norm (:func:`normalize`).
-
-    Each q_i first takes the sign of q_1 (q and -q are one pose), so the sum takes the short way.
-    ``dqs`` (n, ..., 8) unit, real part first; ``weights`` (n, ...) broadcast against the rest;
-    the sum of the real parts must not vanish. Unlike ScLERP, DLB of two poses is not a
-    constant-speed screw motion, but it is unit for any weights and commutes with rigid changes
-    of frame.
-    """
+    with the dual-number norm (:func:`normalize`). Each q_i first takes the sign of q_1 (q
+    and -q are one pose), so the sum takes the short way. ``dqs`` (n, ..., 8) unit, real part
+    first; ``weights`` (n, ...) broadcast against the rest; the sum of the real parts must not
+    vanish. Unlike ScLERP, DLB of two poses is not a constant-speed screw motion, but it is unit
+    for any weights and commutes with rigid changes of frame."""
     dqs = _unit(dqs, "dqs", tol)
     if dqs.ndim < 2:
         raise ValueError(f"dlb: dqs must be a stack (n, ..., 8) of dual quaternions, "

@@ -218,7 +218,8 @@ def _i_plus_hat(ab, w, M):
 
 
 def log(R, tol=ROTATION_TOL):
-    """Rotation vector ``w = theta n`` with ``Exp(w) = R`` and ``theta`` in ``[0, pi]``.
+    """Rotation vector ``w = theta n`` with ``Exp(w) = R`` and ``theta`` in ``[0, pi]``; ``R``
+    must be a rotation within ``tol``. (..., 3, 3) -> (..., 3).
 
     Gallo (2022) eq. (238) prints ``theta = arccos((tr R - 1) / 2)``,
     ``w = theta / (2 sin theta) vee(R - R^T)``; both lose accuracy (near 0 and near pi), so
@@ -230,8 +231,6 @@ def log(R, tol=ROTATION_TOL):
       (1 - cos theta) n n^T`` (its column of largest diagonal entry, normalized), signed so that
       ``n . a >= 0``. At ``theta = pi`` exactly (``n . a == 0``) both signs are logarithms; the
       one returned has a positive component along the axis of largest ``|n_i|``.
-
-    ``R`` must be a rotation within ``tol``. (..., 3, 3) -> (..., 3).
     """
     return _log(_check.rotation(R, "R", tol))
 
