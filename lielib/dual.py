@@ -12,7 +12,8 @@ import numpy as np
 
 from . import _check
 
-__all__ = ["Dual", "apply", "sqrt", "sin", "cos", "tan", "arctan2", "exp", "log"]
+__all__ = ["Dual", "apply", "sqrt", "sin", "cos", "tan", "arctan2", "exp", "log", "derivative",
+           "dot", "cross"]
 
 
 def _as_dual(x, name="x"):

@@ -38,7 +38,7 @@ __all__ = [
     "from_rt", "to_rt", "from_matrix", "to_matrix", "multiply",
     "conjugate_quaternion", "conjugate_dual", "conjugate_both", "norm", "normalize",
     "act", "exp", "log", "power", "sclerp", "to_screw", "from_screw",
-    "dual_rodrigues", "from_dual_rodrigues", "identity",
+    "dual_rodrigues", "from_dual_rodrigues", "identity", "act_line", "dlb",
 ]
 
 _CONJ = np.array([1.0, -1.0, -1.0, -1.0])
@@ -334,8 +334,8 @@ def dlb(dqs, weights, tol=1e-6):
     """Dual-quaternion linear blending ``sum_i w_i q_i / |sum_i w_i q_i|`` (Kavan et al. 2008)
     with the dual-number norm (:func:`normalize`). Each q_i first takes the sign of q_1 (q
     and -q are one pose), so the sum takes the short way. ``dqs`` (n, ..., 8) unit, real part
-    first; ``weights`` (n, ...) broadcast against the rest; the sum of the real parts must not
-    vanish. Unlike ScLERP, DLB of two poses is not a constant-speed screw motion, but it is unit
+    first, each part (w, x, y, z); ``weights`` (n, ...) broadcast against the rest; the sum of
+    the real parts must not vanish. Unlike ScLERP, DLB of two poses is not a constant-speed screw motion, but it is unit
     for any weights and commutes with rigid changes of frame."""
     dqs = _unit(dqs, "dqs", tol)
     if dqs.ndim < 2:

@@ -36,6 +36,7 @@ __all__ = [
     "jac_right", "jac_left", "jac_right_inv", "jac_left_inv", "q_matrix",
     "compose", "inverse", "act", "from_rt", "to_rt",
     "plus", "minus", "plus_left", "minus_left", "interpolate", "random", "q_coefficients",
+    "power", "space_twist", "body_twist", "curly_hat", "bch",
 ]
 
 #: Tolerance for arguments that must be poses (rotation block and bottom row).
@@ -302,8 +303,8 @@ def space_twist(T, T_dot, tol=POSE_TOL):
 
 
 def body_twist(T, T_dot, tol=POSE_TOL):
-    """Body twist ``xi^B = vee(T^-1 T_dot) = (R^T t_dot, omega^B)``; Gallo (2022) eqs. (327),
-    (424). ``xi^E = Ad_T xi^B`` (eq. 434). -> (..., 6)."""
+    """Body twist ``xi^B = vee(T^-1 T_dot) = (R^T t_dot, omega^B)``, (rho, phi) order; Gallo
+    (2022) eqs. (327), (424). ``xi^E = Ad_T xi^B`` (eq. 434). -> (..., 6)."""
     T = _check.pose(T, "T", tol)
     return vee(inverse(T, tol) @ _check.array(T_dot, "T_dot", (4, 4)))
 
