@@ -103,20 +103,8 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
         # Rotating by pi/2 about axis j turns a Tait-Bryan sequence into a proper one.
         a, b, c, d = w - qj, qi + qk, qj + w, qk - qi
     middle = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))
-    half_sum, half_diff = np.arctan2(b, a), np.arctan2(d, c)
-    first, third = half_sum - half_diff, half_sum + half_diff
-
-    at_zero = middle <= gimbal_tol
-    gimbal = at_zero | (middle >= np.pi - gimbal_tol)
-    # At middle 0 only first + third = 2 half_sum is defined, at pi only third - first =
-    # 2 half_diff. The angle returned last (extrinsic third, or intrinsic third = extrinsic
-    # first) is set to 0 and the other one takes the whole sum or difference.
-    if intrinsic:
-        third = np.where(gimbal, np.where(at_zero, 2.0 * half_sum, 2.0 * half_diff), third)
-        first = np.where(gimbal, 0.0, first)
-    else:
-        first = np.where(gimbal, np.where(at_zero, 2.0 * half_sum, -2.0 * half_diff), first)
-        third = np.where(gimbal, 0.0, third)
+    first, third, gimbal = _outer_angles(middle, np.arctan2(b, a), np.arctan2(d, c),
+                                         intrinsic, gimbal_tol)
     if not proper:
         third = sign * third
         middle = middle - np.pi / 2
@@ -134,6 +122,23 @@ def from_matrix(R, seq, degrees=False, *, return_gimbal=False, gimbal_tol=1e-12)
             f"(seq {seq!r}): the third angle was set to 0; the angles still give R",
             GimbalLockWarning, stacklevel=2)
     return angles
+
+
+def _outer_angles(middle, half_sum, half_diff, intrinsic, gimbal_tol):
+    # first, third = half_sum -+ half_diff, except in gimbal lock: at middle 0 only
+    # first + third = 2 half_sum is defined, at pi only third - first = 2 half_diff. The
+    # angle returned last (extrinsic third, or intrinsic third = extrinsic first) is then 0
+    # and the other one takes the whole sum or difference.
+    first, third = half_sum - half_diff, half_sum + half_diff
+    at_zero = middle <= gimbal_tol
+    gimbal = at_zero | (middle >= np.pi - gimbal_tol)
+    if intrinsic:
+        third = np.where(gimbal, np.where(at_zero, 2.0 * half_sum, 2.0 * half_diff), third)
+        first = np.where(gimbal, 0.0, first)
+    else:
+        first = np.where(gimbal, np.where(at_zero, 2.0 * half_sum, -2.0 * half_diff), first)
+        third = np.where(gimbal, 0.0, third)
+    return first, third, gimbal
 
 
 def rate_jacobian(angles, seq, frame="body"):
