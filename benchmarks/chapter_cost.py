@@ -36,7 +36,7 @@ _compile = _Dispatcher._compile_for_args
 
 def _timed(self, *args, **kws):
     _cost["depth"] += 1
-    start, misses = _time.perf_counter(), sum(self._cache_misses.values())
+    start, misses = _time.perf_counter(), sum(self.stats.cache_misses.values())
     try:
         return _compile(self, *args, **kws)
     finally:
@@ -44,7 +44,7 @@ def _timed(self, *args, **kws):
         if _cost["depth"] == 0:  # a nested first call is part of its caller's
             _cost["first_calls"] += 1
             _cost["seconds"] += _time.perf_counter() - start
-        _cost["misses"] += sum(self._cache_misses.values()) - misses
+        _cost["misses"] += sum(self.stats.cache_misses.values()) - misses
 
 
 _Dispatcher._compile_for_args = _timed

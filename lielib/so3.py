@@ -43,6 +43,7 @@ __all__ = [
     "sin_over_t", "one_minus_cos_over_t2", "t_minus_sin_over_t3",
     "inv_t2_minus_cot_half_over_2t", "tan_half_over_t", "rodrigues_coefficients", "i_plus_hat",
     "compose_cayley", "power", "space_angular_velocity", "body_angular_velocity", "bch",
+    "bch_series",
 ]
 
 #: Tolerance on ``|R^T R - I|`` and ``|det R - 1|`` for arguments that must be rotations.

@@ -51,15 +51,14 @@ def run(path, out=None, timeout=600, prologue=None, epilogue=None):
                                      record_timing=True,
                                      resources={"metadata": {"path": str(path.parent)}})
     client.execute()
-    printed = _printed(nb.cells.pop()).rstrip("\n").rpartition("\n")
+    epilogue_out, _, cpu = _printed(nb.cells.pop()).rstrip("\n").rpartition("\n")
     if prologue:
         nb.cells.pop(0)
-    cpu = float(printed[2])
-    nb.metadata["epilogue"] = printed[0]
+    nb.metadata["epilogue"] = epilogue_out
     cells = sum(_seconds(c.metadata.execution["iopub.execute_input"],
                          c.metadata.execution["shell.execute_reply"])
                 for c in nb.cells if "iopub.execute_input" in c.metadata.get("execution", {}))
-    nb.metadata["kernel_time"] = {"cpu": cpu, "cells": cells}
+    nb.metadata["kernel_time"] = {"cpu": float(cpu), "cells": cells}
     if out:
         jupytext.write(nb, out)
     return nb
