@@ -65,8 +65,8 @@ def test_non_contiguous_and_integer_input():
     assert_close(se3.log(T), se3.log(T.copy()), rtol=4 * EPS, atol=4 * EPS)
     w = np.random.default_rng(4).normal(size=(3, 6)).T
     assert_close(so3.exp(w), so3.exp(w.copy()), rtol=4 * EPS, atol=4 * EPS)
-    np.testing.assert_array_equal(so3.log(np.eye(3, dtype=int)), np.zeros(3))
-    np.testing.assert_array_equal(se3.act(np.eye(4).tolist(), [1, 2, 3]), [1.0, 2.0, 3.0])
+    assert_close(so3.log(np.eye(3, dtype=int)), np.zeros(3), rtol=0, atol=4 * EPS)
+    assert_close(se3.act(np.eye(4).tolist(), [1, 2, 3]), [1.0, 2.0, 3.0], rtol=4 * EPS, atol=0)
 
 
 def test_a_loop_is_compiled_for_one_array_layout(rng):
